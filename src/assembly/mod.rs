@@ -1,0 +1,1 @@
+//! Element loops into a fixed sparse pattern (issue: energies and assembly).

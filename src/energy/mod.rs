@@ -1,0 +1,1 @@
+//! Energy densities of the local jet with exact gradients and Hessians.

@@ -1,0 +1,16 @@
+//! `vesicle`: equilibrium shapes, energies and stability of lipid vesicles carrying a
+//! solid domain, discretized with C1 Loop-subdivision thin-shell elements
+//! (Cirak, Ortiz & Schröder 2000).
+//!
+//! Layers, each trusting only the ones above it in this list:
+//! - [`mesh`]: validated closed control meshes, icospheres, solid-domain labelling;
+//! - [`subdivision`]: the exact Loop limit-surface basis and quadrature tables;
+//! - [`geometry`]: metric, normal and curvatures from the local jet;
+//! - [`energy`]: energy densities of the jet with exact gradients and Hessians;
+//! - [`assembly`]: element loops into a fixed sparse pattern.
+
+pub mod assembly;
+pub mod energy;
+pub mod geometry;
+pub mod mesh;
+pub mod subdivision;

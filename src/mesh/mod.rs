@@ -1,0 +1,99 @@
+//! Closed triangle meshes: the control nets of the Loop-subdivision surface.
+//!
+//! A [`TriMesh`] is validated on construction: every edge is shared by exactly two
+//! faces traversed in opposite directions (closed, 2-manifold, consistently
+//! oriented), every vertex has a single fan of faces (no pinched vertices), no
+//! face repeats a vertex, and the Euler characteristic `V - E + F` is 2 (genus 0,
+//! the topology of a vesicle). Faces are counter-clockwise seen from outside.
+
+pub mod topology;
+
+pub use topology::Topology;
+
+use nalgebra::Vector3;
+
+/// What is wrong with a mesh.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeshError {
+    #[error("mesh has no faces")]
+    Empty,
+    #[error("face {face} references vertex {vertex}, but the mesh has {n_vertices} vertices")]
+    VertexOutOfRange { face: usize, vertex: u32, n_vertices: usize },
+    #[error("face {face} is degenerate: it repeats vertex {vertex}")]
+    DegenerateFace { face: usize, vertex: u32 },
+    #[error("vertex {vertex} has a non-finite coordinate")]
+    NonFiniteVertex { vertex: usize },
+    #[error("mesh is not closed: edge ({a}, {b}) has no neighbouring face on its other side")]
+    OpenEdge { a: u32, b: u32 },
+    #[error("mesh is not a manifold or not consistently oriented: directed edge ({a}, {b}) is used by {count} faces (an edge must be used once in each direction)")]
+    NonManifoldEdge { a: u32, b: u32, count: usize },
+    #[error("mesh is not a manifold: vertex {vertex} is pinched (a walk around it reaches {walked} of its {total} faces)")]
+    NonManifoldVertex { vertex: u32, walked: usize, total: usize },
+    #[error("vertex {vertex} is used by no face")]
+    IsolatedVertex { vertex: u32 },
+    #[error("mesh has Euler characteristic {chi} (V={v}, E={e}, F={f}); a vesicle needs genus 0, i.e. V - E + F = 2")]
+    WrongGenus { chi: i64, v: usize, e: usize, f: usize },
+    #[error("mesh has inward-pointing orientation (enclosed volume {volume:e} < 0); faces must be counter-clockwise seen from outside")]
+    InwardOrientation { volume: f64 },
+}
+
+/// A validated closed, oriented, genus-0 triangle mesh.
+#[derive(Clone, Debug)]
+pub struct TriMesh {
+    pub vertices: Vec<Vector3<f64>>,
+    pub faces: Vec<[u32; 3]>,
+    topology: Topology,
+}
+
+impl TriMesh {
+    /// Validates and builds the mesh (see the module doc for what is checked).
+    pub fn new(vertices: Vec<Vector3<f64>>, faces: Vec<[u32; 3]>) -> Result<Self, MeshError> {
+        if let Some(v) = vertices.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(MeshError::NonFiniteVertex { vertex: v });
+        }
+        let topology = Topology::build(&faces, vertices.len())?;
+        let mesh = TriMesh {
+            vertices,
+            faces,
+            topology,
+        };
+        let volume = mesh.polyhedral_volume();
+        if volume < 0.0 {
+            return Err(MeshError::InwardOrientation { volume });
+        }
+        Ok(mesh)
+    }
+
+    pub fn topology(&self) -> &Topology {
+        &self.topology
+    }
+
+    pub fn n_vertices(&self) -> usize {
+        self.vertices.len()
+    }
+
+    pub fn n_faces(&self) -> usize {
+        self.faces.len()
+    }
+
+    /// Volume enclosed by the flat-faceted control polyhedron (not the limit surface).
+    pub fn polyhedral_volume(&self) -> f64 {
+        self.faces
+            .iter()
+            .map(|f| {
+                let [a, b, c] = f.map(|i| self.vertices[i as usize]);
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
+    }
+
+    /// Replaces the vertex positions (same connectivity).
+    pub fn with_vertices(&self, vertices: Vec<Vector3<f64>>) -> Self {
+        assert_eq!(vertices.len(), self.vertices.len());
+        TriMesh {
+            vertices,
+            faces: self.faces.clone(),
+            topology: self.topology.clone(),
+        }
+    }
+}

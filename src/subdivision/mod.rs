@@ -1,0 +1,1 @@
+//! The Loop-subdivision limit-surface basis.
