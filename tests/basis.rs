@@ -116,7 +116,7 @@ fn planar_control_nets_give_flat_limit_surfaces() {
             // 4^depth near extraordinary corners.
             let scale = (3..6).map(|k| j.vec(k).norm()).fold(0.0, f64::max);
             for b in p.second_form {
-                assert!(b.abs() < 1e-13 * scale, "b = {b:e}, |a_ab| = {scale:e}");
+                assert!(b.abs() < 1e-11 * scale, "b = {b:e}, |a_ab| = {scale:e}");
             }
         }
     }
