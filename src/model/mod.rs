@@ -1,0 +1,205 @@
+//! The discretized vesicle: its Loop surface, the solid domain's reference state and
+//! the energy integrands placed on the mesh.
+//!
+//! `F = E_bend + E_strain + γ (A_f − A_f0) − P (V − V0)` (../shared/PHYSICS.md) is
+//! assembled from four integrands:
+//! - [`Bending`]: `(B/2)(2H − c0)² dA` on every element, `B = B_f` on fluid and
+//!   `B_s = β B_f` on solid elements;
+//! - [`Membrane`]: St Venant–Kirchhoff strain energy on solid elements, against the
+//!   reference metric `G` of the flat reference configuration at each quadrature point;
+//! - [`AreaOf`]: the area of the fluid (constraint) or of the solid (output);
+//! - [`EnclosedVolume`]: `⅓ ∮ x·n dA`.
+//! A pure-fluid vesicle has no [`SolidPart`] and builds no solid data at all.
+//!
+//! Units: lengths in units of the control mesh, `B_f = 1`. Reduced quantities are
+//! formed by [`Reduced`] with `R = sqrt(A/4π)`, `A = A_f0 + A_s0`.
+
+use crate::assembly::Integrand;
+use crate::energy::{
+    Area, Density, DensityDerivs, Helfrich, Order, ReferenceMetric, SvkMaterial, SvkMembrane,
+    Volume,
+};
+use crate::geometry::{GeometryError, Jet};
+use crate::subdivision::LoopSurface;
+use nalgebra::Vector3;
+use std::f64::consts::PI;
+use std::ops::Range;
+
+/// The solid domain on the discretized surface: which elements are solid and the
+/// reference metric at each of their quadrature points.
+#[derive(Clone, Debug)]
+pub struct SolidPart {
+    pub is_solid: Vec<bool>,
+    reference_start: Vec<usize>,
+    reference: Vec<ReferenceMetric>,
+    /// `A_s0`: area of the stress-free reference configuration.
+    pub reference_area: f64,
+}
+
+impl SolidPart {
+    /// Reference metrics `G_αβ = A_α·A_β` of the limit surface of `reference` (control
+    /// points of the stress-free state) at the quadrature points of solid elements.
+    pub fn new(
+        surface: &LoopSurface,
+        is_solid: Vec<bool>,
+        reference: &[Vector3<f64>],
+    ) -> Result<Self, GeometryError> {
+        let mut reference_start = Vec::with_capacity(surface.n_elements() + 1);
+        let mut metrics = Vec::new();
+        let mut area = 0.0;
+        for (e, &solid) in is_solid.iter().enumerate() {
+            reference_start.push(metrics.len());
+            if !solid {
+                continue;
+            }
+            for q in 0..surface.n_quadrature_points(e) {
+                let j = surface.jet(e, q, reference);
+                let (a1, a2) = (j.vec(1), j.vec(2));
+                let g = [a1.dot(&a1), a1.dot(&a2), a2.dot(&a2)];
+                let det = a1.cross(&a2).norm_squared();
+                if !(det > 0.0) {
+                    return Err(GeometryError::Degenerate {
+                        area_element: det.sqrt(),
+                    });
+                }
+                let rm = ReferenceMetric::new(g);
+                area += surface.weight(e, q) * rm.area_element;
+                metrics.push(rm);
+            }
+        }
+        reference_start.push(metrics.len());
+        Ok(SolidPart {
+            is_solid,
+            reference_start,
+            reference: metrics,
+            reference_area: area,
+        })
+    }
+
+    /// Reference metric of solid element e at its quadrature point q.
+    pub fn reference_metric(&self, e: usize, q: usize) -> &ReferenceMetric {
+        &self.reference[self.reference_start[e] + q]
+    }
+
+    pub fn n_solid_elements(&self) -> usize {
+        self.is_solid.iter().filter(|&&s| s).count()
+    }
+}
+
+/// Helfrich bending on all elements, with the solid's modulus on solid elements.
+pub struct Bending<'a> {
+    pub fluid: Helfrich,
+    pub solid: Helfrich,
+    pub is_solid: Option<&'a [bool]>,
+}
+
+impl Integrand for Bending<'_> {
+    fn covers(&self, _e: usize) -> bool {
+        true
+    }
+    fn slots(&self) -> Range<usize> {
+        self.fluid.slots()
+    }
+    #[inline]
+    fn accumulate(&self, e: usize, _q: usize, jet: &Jet, order: Order, scale: f64, out: &mut DensityDerivs) {
+        match self.is_solid {
+            Some(mask) if mask[e] => self.solid.accumulate(jet, order, scale, out),
+            _ => self.fluid.accumulate(jet, order, scale, out),
+        }
+    }
+}
+
+/// St Venant–Kirchhoff membrane energy of the solid elements.
+pub struct Membrane<'a> {
+    pub material: SvkMaterial,
+    pub solid: &'a SolidPart,
+}
+
+impl Integrand for Membrane<'_> {
+    fn covers(&self, e: usize) -> bool {
+        self.solid.is_solid[e]
+    }
+    fn slots(&self) -> Range<usize> {
+        1..3
+    }
+    #[inline]
+    fn accumulate(&self, e: usize, q: usize, jet: &Jet, order: Order, scale: f64, out: &mut DensityDerivs) {
+        SvkMembrane::new(self.material, *self.solid.reference_metric(e, q))
+            .accumulate(jet, order, scale, out)
+    }
+}
+
+/// Area of the elements whose solid flag equals `solid` (all elements without a mask).
+pub struct AreaOf<'a> {
+    pub mask: Option<&'a [bool]>,
+    pub solid: bool,
+}
+
+impl Integrand for AreaOf<'_> {
+    fn covers(&self, e: usize) -> bool {
+        self.mask.is_none_or(|m| m[e] == self.solid)
+    }
+    fn slots(&self) -> Range<usize> {
+        Area.slots()
+    }
+    #[inline]
+    fn accumulate(&self, _e: usize, _q: usize, jet: &Jet, order: Order, scale: f64, out: &mut DensityDerivs) {
+        Area.accumulate(jet, order, scale, out)
+    }
+}
+
+/// Enclosed volume `⅓ ∮ x·n dA`.
+pub struct EnclosedVolume;
+
+impl Integrand for EnclosedVolume {
+    fn covers(&self, _e: usize) -> bool {
+        true
+    }
+    fn slots(&self) -> Range<usize> {
+        Volume.slots()
+    }
+    #[inline]
+    fn accumulate(&self, _e: usize, _q: usize, jet: &Jet, order: Order, scale: f64, out: &mut DensityDerivs) {
+        Volume.accumulate(jet, order, scale, out)
+    }
+}
+
+/// The reduction to the dimensionless groups of PHYSICS.md, for `B_f` and a total
+/// reference area `A = A_f0 + A_s0`.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Reduced {
+    pub bending_fluid: f64,
+    pub total_area: f64,
+    /// `R = sqrt(A / 4π)`.
+    pub radius: f64,
+}
+
+impl Reduced {
+    pub fn new(bending_fluid: f64, total_area: f64) -> Self {
+        Reduced {
+            bending_fluid,
+            total_area,
+            radius: (total_area / (4.0 * PI)).sqrt(),
+        }
+    }
+    /// `Ē = E / 8πB_f`.
+    pub fn energy(&self, e: f64) -> f64 {
+        e / (8.0 * PI * self.bending_fluid)
+    }
+    /// `γ̄ = γR²/B_f`.
+    pub fn tension(&self, gamma: f64) -> f64 {
+        gamma * self.radius.powi(2) / self.bending_fluid
+    }
+    /// `P̄ = PR³/B_f`.
+    pub fn pressure(&self, p: f64) -> f64 {
+        p * self.radius.powi(3) / self.bending_fluid
+    }
+    /// `v̄ = V / (4πR³/3)`.
+    pub fn volume(&self, v: f64) -> f64 {
+        v / (4.0 * PI * self.radius.powi(3) / 3.0)
+    }
+    /// 2D Young modulus from `t̄ = sqrt(B_s/Y)/R`: `Y = B_s / (t̄ R)²`.
+    pub fn young_modulus(&self, bending_solid: f64, tbar: f64) -> f64 {
+        bending_solid / (tbar * self.radius).powi(2)
+    }
+}
