@@ -7,10 +7,12 @@
 //! - [`subdivision`]: the exact Loop limit-surface basis and quadrature tables;
 //! - [`geometry`]: metric, normal and curvatures from the local jet;
 //! - [`energy`]: energy densities of the jet with exact gradients and Hessians;
-//! - [`assembly`]: element loops into a fixed sparse pattern.
+//! - [`assembly`]: element loops into a fixed sparse pattern;
+//! - [`model`]: the vesicle: solid reference state and energy integrands on the mesh.
 
 pub mod assembly;
 pub mod energy;
 pub mod geometry;
 pub mod mesh;
+pub mod model;
 pub mod subdivision;
