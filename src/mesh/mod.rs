@@ -6,8 +6,18 @@
 //! face repeats a vertex, and the Euler characteristic `V - E + F` is 2 (genus 0,
 //! the topology of a vesicle). Faces are counter-clockwise seen from outside.
 
+pub mod icosphere;
+pub mod io;
+pub mod quality;
+pub mod solid;
 pub mod topology;
 
+pub use icosphere::{icosphere, IcosphereError};
+pub use io::{read_mesh, write_mesh, write_off, write_ply, MeshFormat, MeshIoError};
+pub use quality::MeshQuality;
+pub use solid::{
+    align_cap, flat_cap, flat_cap_with, CapAlignment, ReferenceProjection, SolidDomain, SolidError,
+};
 pub use topology::Topology;
 
 use nalgebra::Vector3;
