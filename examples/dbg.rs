@@ -6,7 +6,10 @@ use vesicle::subdivision::{LoopSurface, TriangleRule};
 #[path = "../tests/common/mod.rs"]
 mod common;
 fn main() {
-    for level in [std::env::var("LEVEL").map(|s| s.parse().unwrap()).unwrap_or(6)] {
+    for level in [std::env::var("LEVEL")
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(6)]
+    {
         let mesh = common::icosphere(level);
         let t = Instant::now();
         let s = LoopSurface::new(&mesh, TriangleRule::default()).unwrap();
@@ -14,8 +17,15 @@ fn main() {
         let t = Instant::now();
         let asm = Assembler::new(&s);
         let tp = t.elapsed().as_secs_f64();
-        let b = Bending { fluid: Helfrich::new(1.0), solid: Helfrich::new(1.0), is_solid: None };
-        let a = AreaOf { mask: None, solid: false };
+        let b = Bending {
+            fluid: Helfrich::new(1.0),
+            solid: Helfrich::new(1.0),
+            is_solid: None,
+        };
+        let a = AreaOf {
+            mask: None,
+            solid: false,
+        };
         let v = EnclosedVolume;
         let terms: [&dyn Integrand; 3] = [&b, &a, &v];
         let mut ws = asm.workspace(3, s.n_elements());
@@ -23,7 +33,14 @@ fn main() {
             let mut ts = vec![];
             for _ in 0..3 {
                 let t = Instant::now();
-                asm.assemble(&s, &mesh.vertices, &terms, &[1.0, 0.3, -0.2], order, &mut ws);
+                asm.assemble(
+                    &s,
+                    &mesh.vertices,
+                    &terms,
+                    &[1.0, 0.3, -0.2],
+                    order,
+                    &mut ws,
+                );
                 ts.push(t.elapsed().as_secs_f64());
             }
             ts.sort_by(|a, b| a.partial_cmp(b).unwrap());

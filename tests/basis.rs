@@ -4,10 +4,10 @@
 
 mod common;
 
+use common::icosphere;
 use common::{perturbed, surface, Rng};
 use nalgebra::Vector3;
 use vesicle::geometry::{Jet, SurfacePoint};
-use common::icosphere;
 use vesicle::mesh::TriMesh;
 use vesicle::subdivision::patch::{control_points, evaluate, is_regular};
 use vesicle::subdivision::refine::loop_subdivide;
@@ -37,9 +37,10 @@ fn mixed_valence_mesh() -> TriMesh {
     for &(f, _) in &flips {
         let [a, b, c] = faces[f];
         // find the face across edge (a, b)
-        if let Some(g) = faces.iter().position(|h| {
-            (0..3).any(|k| h[k] == b && h[(k + 1) % 3] == a)
-        }) {
+        if let Some(g) = faces
+            .iter()
+            .position(|h| (0..3).any(|k| h[k] == b && h[(k + 1) % 3] == a))
+        {
             let h = faces[g];
             let k = (0..3).find(|&k| h[k] == b && h[(k + 1) % 3] == a).unwrap();
             let d = h[(k + 2) % 3];
@@ -54,9 +55,13 @@ fn mixed_valence_mesh() -> TriMesh {
 fn partition_of_unity_on_every_element_kind() {
     let mesh = mixed_valence_mesh();
     let top = mesh.topology();
-    let valences: std::collections::BTreeSet<usize> =
-        (0..mesh.n_vertices() as u32).map(|v| top.valence(v)).collect();
-    assert!(valences.len() >= 4, "test mesh should mix valences: {valences:?}");
+    let valences: std::collections::BTreeSet<usize> = (0..mesh.n_vertices() as u32)
+        .map(|v| top.valence(v))
+        .collect();
+    assert!(
+        valences.len() >= 4,
+        "test mesh should mix valences: {valences:?}"
+    );
     let mut rng = Rng(7);
     let mut irregular = 0;
     for (f, &face) in mesh.faces.iter().enumerate() {
@@ -77,7 +82,10 @@ fn partition_of_unity_on_every_element_kind() {
             for (k, s) in sum.iter().enumerate().skip(1) {
                 assert!(s.abs() < 1e-10, "face {f}: Σ derivative {k} = {s}");
             }
-            assert!(phi.iter().all(|p| p[0] >= -1e-15), "Loop basis is non-negative");
+            assert!(
+                phi.iter().all(|p| p[0] >= -1e-15),
+                "Loop basis is non-negative"
+            );
         }
     }
     assert!(irregular > 20);
@@ -99,7 +107,11 @@ fn planar_control_nets_give_flat_limit_surfaces() {
     let s = surface(&flat);
     let (mut regular, mut irregular) = (0, 0);
     for e in 0..s.n_elements() {
-        if !s.control_points(e).iter().all(|&i| flat.vertices[i as usize].z == 0.2) {
+        if !s
+            .control_points(e)
+            .iter()
+            .all(|&i| flat.vertices[i as usize].z == 0.2)
+        {
             continue;
         }
         if s.is_regular(e) {
@@ -120,7 +132,10 @@ fn planar_control_nets_give_flat_limit_surfaces() {
             }
         }
     }
-    assert!(regular > 10 && irregular >= 5, "{regular} regular, {irregular} irregular");
+    assert!(
+        regular > 10 && irregular >= 5,
+        "{regular} regular, {irregular} irregular"
+    );
 }
 
 #[test]
@@ -138,7 +153,13 @@ fn derivatives_match_finite_differences_on_irregular_elements() {
         // Points off the dyadic sub-patch boundaries, where third derivatives jump and
         // central differences lose an order.
         for &(v, w) in &[(0.13, 0.21), (0.41, 0.33), (0.07, 0.69)] {
-            let (c, vp, vm, wp, wm) = (ev(v, w), ev(v + h, w), ev(v - h, w), ev(v, w + h), ev(v, w - h));
+            let (c, vp, vm, wp, wm) = (
+                ev(v, w),
+                ev(v + h, w),
+                ev(v - h, w),
+                ev(v, w + h),
+                ev(v, w - h),
+            );
             for i in 0..ctrl.len() {
                 let fd = [
                     (vp[i][0] - vm[i][0]) / (2.0 * h),
@@ -190,7 +211,10 @@ fn element_evaluation_agrees_with_global_subdivision() {
             let scale = [1.0, s, s, s * s, s * s, s * s];
             for k in 0..6 {
                 let d = (jc.vec(k) - scale[k] * jp.vec(k)).norm();
-                assert!(d < 1e-11 * (1.0 + jc.vec(k).norm()), "face {f} child {child} slot {k}: {d:e}");
+                assert!(
+                    d < 1e-11 * (1.0 + jc.vec(k).norm()),
+                    "face {f} child {child} slot {k}: {d:e}"
+                );
             }
         }
     }
@@ -240,7 +264,10 @@ fn corners_reach_the_limit_positions() {
         let d1 = (jet_at(&mesh, f, 1e-4, 1e-4).vec(0) - limit[face[0] as usize]).norm();
         let d2 = (jet_at(&mesh, f, 1e-6, 1e-6).vec(0) - limit[face[0] as usize]).norm();
         assert!(d2 < 1e-4, "face {f}: limit position off by {d2:e}");
-        assert!(d2 < 0.05 * d1 + 1e-13, "face {f}: no convergence {d1:e} -> {d2:e}");
+        assert!(
+            d2 < 0.05 * d1 + 1e-13,
+            "face {f}: no convergence {d1:e} -> {d2:e}"
+        );
         if top.valence(face[0]) == 6 {
             // A regular corner can be evaluated exactly.
             let ctrl = control_points(top, face).unwrap();

@@ -46,7 +46,12 @@ fn orders(map: impl Fn(f64, f64) -> Vector3<f64> + Copy, eh: f64, ek: f64) -> Ve
         .map(|&h| regular_patch_error(h, map, eh, ek))
         .collect();
     errs.windows(2)
-        .map(|w| ((w[0].0 / w[1].0).log2(), (w[0].1 / w[1].1).log2().max(f64::NAN)))
+        .map(|w| {
+            (
+                (w[0].0 / w[1].0).log2(),
+                (w[0].1 / w[1].1).log2().max(f64::NAN),
+            )
+        })
         .collect()
 }
 
@@ -98,7 +103,9 @@ fn gauss_bonnet_is_topological_on_perturbed_spheres() {
     let mesh = icosphere(4);
     let rough = perturbed(&mesh, 0.05 / 16.0, 21);
     let s = surface(&mesh);
-    let gb = SurfaceIntegrals::of(&s, &rough.vertices).unwrap().gauss_bonnet;
+    let gb = SurfaceIntegrals::of(&s, &rough.vertices)
+        .unwrap()
+        .gauss_bonnet;
     assert!((gb - 1.0).abs() < 1e-6, "rough: {gb}");
     let stretched = mesh.with_vertices(
         mesh.vertices
@@ -106,11 +113,18 @@ fn gauss_bonnet_is_topological_on_perturbed_spheres() {
             .map(|x| Vector3::new(1.6 * x.x, 0.7 * x.y, x.z + 0.3 * x.x * x.x))
             .collect(),
     );
-    let gb = SurfaceIntegrals::of(&s, &stretched.vertices).unwrap().gauss_bonnet;
+    let gb = SurfaceIntegrals::of(&s, &stretched.vertices)
+        .unwrap()
+        .gauss_bonnet;
     assert!((gb - 1.0).abs() < 1e-6, "stretched: {gb}");
     let coarse = LoopSurface::new(&mesh, TriangleRule::dunavant(2).unwrap()).unwrap();
-    let gb_coarse = SurfaceIntegrals::of(&coarse, &rough.vertices).unwrap().gauss_bonnet;
-    assert!((gb_coarse - 1.0).abs() > 10.0 * (gb - 1.0).abs(), "a cruder rule must be worse");
+    let gb_coarse = SurfaceIntegrals::of(&coarse, &rough.vertices)
+        .unwrap()
+        .gauss_bonnet;
+    assert!(
+        (gb_coarse - 1.0).abs() > 10.0 * (gb - 1.0).abs(),
+        "a cruder rule must be worse"
+    );
 }
 
 #[test]
@@ -120,7 +134,10 @@ fn sphere_area_volume_and_bending_integral_converge() {
         let mesh = icosphere(level);
         let i = SurfaceIntegrals::of(&surface(&mesh), &mesh.vertices).unwrap();
         let err = i.bending_integral - 1.0;
-        assert!(err > 0.0, "a non-spherical closed surface has W > 1 (Willmore)");
+        assert!(
+            err > 0.0,
+            "a non-spherical closed surface has W > 1 (Willmore)"
+        );
         if let Some(p) = prev {
             let order = (p / err).log2();
             assert!(order > 0.9, "level {level}: bending order {order}");

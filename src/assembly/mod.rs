@@ -162,7 +162,11 @@ impl Assembler {
         let nt = terms.len();
         assert_eq!(hessian_coefficients.len(), nt);
         assert!(nt <= 64, "at most 64 integrands per assembly");
-        assert_eq!(out.values.len(), nt, "workspace made for another number of terms");
+        assert_eq!(
+            out.values.len(),
+            nt,
+            "workspace made for another number of terms"
+        );
         assert_eq!(x.len(), surface.n_vertices());
         if order >= Order::Gradient {
             out.gradients.iter_mut().for_each(|g| g.fill(0.0));
@@ -186,7 +190,9 @@ impl Assembler {
                     // SAFETY: elements of one colour share no control point, so the
                     // gradient entries and Hessian blocks written here are written by
                     // no other task of this colour; element values are per element.
-                    unsafe { self.scatter_element(surface, e, nt, order, s, &grads, hess, elem_values) };
+                    unsafe {
+                        self.scatter_element(surface, e, nt, order, s, &grads, hess, elem_values)
+                    };
                 },
             );
         }
@@ -213,7 +219,9 @@ impl Assembler {
         }
         let want_h = order >= Order::Hessian;
         if want_h {
-            s.blocks[..n * (n + 1) / 2].iter_mut().for_each(|b| *b = [0.0; 9]);
+            s.blocks[..n * (n + 1) / 2]
+                .iter_mut()
+                .for_each(|b| *b = [0.0; 9]);
         }
         // Bit t set: term t covers this element (at most 64 terms, checked in assemble).
         let active: u64 = terms
@@ -266,7 +274,13 @@ impl Assembler {
                 }
             }
             if want_h {
-                contract(&s.combined, phi, slots.clone(), &mut s.partial, &mut s.blocks);
+                contract(
+                    &s.combined,
+                    phi,
+                    slots.clone(),
+                    &mut s.partial,
+                    &mut s.blocks,
+                );
             }
         }
     }

@@ -28,7 +28,11 @@ pub enum MeshError {
     #[error("mesh has no faces")]
     Empty,
     #[error("face {face} references vertex {vertex}, but the mesh has {n_vertices} vertices")]
-    VertexOutOfRange { face: usize, vertex: u32, n_vertices: usize },
+    VertexOutOfRange {
+        face: usize,
+        vertex: u32,
+        n_vertices: usize,
+    },
     #[error("face {face} is degenerate: it repeats vertex {vertex}")]
     DegenerateFace { face: usize, vertex: u32 },
     #[error("vertex {vertex} has a non-finite coordinate")]
@@ -38,11 +42,20 @@ pub enum MeshError {
     #[error("mesh is not a manifold or not consistently oriented: directed edge ({a}, {b}) is used by {count} faces (an edge must be used once in each direction)")]
     NonManifoldEdge { a: u32, b: u32, count: usize },
     #[error("mesh is not a manifold: vertex {vertex} is pinched (a walk around it reaches {walked} of its {total} faces)")]
-    NonManifoldVertex { vertex: u32, walked: usize, total: usize },
+    NonManifoldVertex {
+        vertex: u32,
+        walked: usize,
+        total: usize,
+    },
     #[error("vertex {vertex} is used by no face")]
     IsolatedVertex { vertex: u32 },
     #[error("mesh has Euler characteristic {chi} (V={v}, E={e}, F={f}); a vesicle needs genus 0, i.e. V - E + F = 2")]
-    WrongGenus { chi: i64, v: usize, e: usize, f: usize },
+    WrongGenus {
+        chi: i64,
+        v: usize,
+        e: usize,
+        f: usize,
+    },
     #[error("mesh has inward-pointing orientation (enclosed volume {volume:e} < 0); faces must be counter-clockwise seen from outside")]
     InwardOrientation { volume: f64 },
 }
@@ -58,7 +71,10 @@ pub struct TriMesh {
 impl TriMesh {
     /// Validates and builds the mesh (see the module doc for what is checked).
     pub fn new(vertices: Vec<Vector3<f64>>, faces: Vec<[u32; 3]>) -> Result<Self, MeshError> {
-        if let Some(v) = vertices.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        if let Some(v) = vertices
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
             return Err(MeshError::NonFiniteVertex { vertex: v });
         }
         let topology = Topology::build(&faces, vertices.len())?;

@@ -28,9 +28,11 @@
 //! is put on the cap's plane z = cos θ_c. The Loop limit surface of a planar control
 //! net is planar, so the solid's limit surface is exactly flat; that net is both the
 //! initial shape and the solid's reference (unstrained) configuration. The default
-//! projection is along z, as in the paper; it compresses the rim elements radially by
-//! cos θ (angles down to about 9° at Φ = 0.3), which the conformal alternative
-//! ([`ReferenceProjection::Conformal`]) avoids. Either way the flat disc has radius
+//! projection is conformal ([`ReferenceProjection::Conformal`]): the paper projects
+//! along z, which gives the same flat disc (the continuum reference is identical) but
+//! compresses the rim elements radially by cos θ (angles down to about 9° at Φ = 0.3),
+//! degrading the membrane discretization exactly where the solid meets the fluid; the
+//! conformal map keeps every angle above 22.7° (meshes/README.md). Either way the flat disc has radius
 //! sin θ_c and area 4πΦ(1 − Φ), smaller than the cap's 4πΦ: the reference area A_s0
 //! must be measured on the reference, not taken as 4πΦ.
 
@@ -222,19 +224,21 @@ pub fn align_cap(mesh: &TriMesh, solid_fraction: f64) -> Result<CapAlignment, So
 pub enum ReferenceProjection {
     /// Straight down along z, keeping x and y (the paper's "projecting down"). Near the
     /// rim it compresses the elements radially by cos θ, down to about 0.4 at Φ = 0.3.
-    #[default]
     AlongAxis,
     /// The conformal (stereographic) map of the sphere onto the plane, scaled so the
     /// circle θ_c stays put: radius sin θ_c · tan(θ/2) / tan(θ_c/2). It keeps the
     /// elements' angles and shrinks them isotropically (by cos²(θ_c/2) at the pole).
+    /// The default (see the module doc).
+    #[default]
     Conformal,
 }
 
 /// Labels and aligns the solid cap ([`align_cap`]), then flattens every control point
-/// of the solid's elements onto the plane z = cos θ_c, keeping x and y. Returns the
-/// initial shape and the domain, whose reference is that same flattened net.
+/// of the solid's elements onto the plane z = cos θ_c with the default (conformal)
+/// projection. Returns the initial shape and the domain, whose reference is that same
+/// flattened net.
 pub fn flat_cap(mesh: &TriMesh, solid_fraction: f64) -> Result<(TriMesh, SolidDomain), SolidError> {
-    flat_cap_with(mesh, solid_fraction, ReferenceProjection::AlongAxis)
+    flat_cap_with(mesh, solid_fraction, ReferenceProjection::default())
 }
 
 /// [`flat_cap`] with a choice of projection onto the cap's plane.

@@ -36,7 +36,10 @@ impl Topology {
                     });
                 }
                 if f[(k + 1) % 3] == v {
-                    return Err(MeshError::DegenerateFace { face: fi, vertex: v });
+                    return Err(MeshError::DegenerateFace {
+                        face: fi,
+                        vertex: v,
+                    });
                 }
             }
             for k in 0..3 {

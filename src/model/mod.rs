@@ -101,7 +101,15 @@ impl Integrand for Bending<'_> {
         self.fluid.slots()
     }
     #[inline]
-    fn accumulate(&self, e: usize, _q: usize, jet: &Jet, order: Order, scale: f64, out: &mut DensityDerivs) {
+    fn accumulate(
+        &self,
+        e: usize,
+        _q: usize,
+        jet: &Jet,
+        order: Order,
+        scale: f64,
+        out: &mut DensityDerivs,
+    ) {
         match self.is_solid {
             Some(mask) if mask[e] => self.solid.accumulate(jet, order, scale, out),
             _ => self.fluid.accumulate(jet, order, scale, out),
@@ -123,7 +131,15 @@ impl Integrand for Membrane<'_> {
         1..3
     }
     #[inline]
-    fn accumulate(&self, e: usize, q: usize, jet: &Jet, order: Order, scale: f64, out: &mut DensityDerivs) {
+    fn accumulate(
+        &self,
+        e: usize,
+        q: usize,
+        jet: &Jet,
+        order: Order,
+        scale: f64,
+        out: &mut DensityDerivs,
+    ) {
         SvkMembrane::new(self.material, *self.solid.reference_metric(e, q))
             .accumulate(jet, order, scale, out)
     }
@@ -143,7 +159,15 @@ impl Integrand for AreaOf<'_> {
         Area.slots()
     }
     #[inline]
-    fn accumulate(&self, _e: usize, _q: usize, jet: &Jet, order: Order, scale: f64, out: &mut DensityDerivs) {
+    fn accumulate(
+        &self,
+        _e: usize,
+        _q: usize,
+        jet: &Jet,
+        order: Order,
+        scale: f64,
+        out: &mut DensityDerivs,
+    ) {
         Area.accumulate(jet, order, scale, out)
     }
 }
@@ -159,7 +183,15 @@ impl Integrand for EnclosedVolume {
         Volume.slots()
     }
     #[inline]
-    fn accumulate(&self, _e: usize, _q: usize, jet: &Jet, order: Order, scale: f64, out: &mut DensityDerivs) {
+    fn accumulate(
+        &self,
+        _e: usize,
+        _q: usize,
+        jet: &Jet,
+        order: Order,
+        scale: f64,
+        out: &mut DensityDerivs,
+    ) {
         Volume.accumulate(jet, order, scale, out)
     }
 }

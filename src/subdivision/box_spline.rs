@@ -172,7 +172,11 @@ pub fn regular_basis(v: f64, w: f64) -> [BasisJet; 12] {
     let add = |a: [i32; 3], b: [i32; 3]| [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
     let mut out = [[0.0; 6]; 12];
     for (n, poly) in BASIS.iter().enumerate() {
-        let eval = |d: [i32; 3]| poly.iter().map(|m| monomial_partial(m, d, uvw)).sum::<f64>();
+        let eval = |d: [i32; 3]| {
+            poly.iter()
+                .map(|m| monomial_partial(m, d, uvw))
+                .sum::<f64>()
+        };
         let first = |dir: &[([i32; 3], f64); 2]| dir.iter().map(|(d, s)| s * eval(*d)).sum::<f64>();
         let second = |p: &[([i32; 3], f64); 2], q: &[([i32; 3], f64); 2]| {
             let mut acc = 0.0;

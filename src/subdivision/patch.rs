@@ -136,13 +136,19 @@ impl LocalNet {
         for f in &self.faces {
             for k in 0..3 {
                 let (i, j) = (f[k], f[(k + 1) % 3]);
-                edges.entry((i.min(j), i.max(j))).or_default().push(f[(k + 2) % 3]);
+                edges
+                    .entry((i.min(j), i.max(j)))
+                    .or_default()
+                    .push(f[(k + 2) % 3]);
             }
         }
         let mut edge_keys: Vec<(usize, usize)> = edges.keys().copied().collect();
         edge_keys.sort_unstable();
-        let edge_id: HashMap<(usize, usize), usize> =
-            edge_keys.iter().enumerate().map(|(k, &e)| (e, nv + k)).collect();
+        let edge_id: HashMap<(usize, usize), usize> = edge_keys
+            .iter()
+            .enumerate()
+            .map(|(k, &e)| (e, nv + k))
+            .collect();
 
         let mut weights = vec![vec![f64::NAN; n_ctrl]; nv + edge_keys.len()];
         for (v, w_out) in weights.iter_mut().enumerate().take(nv) {
@@ -175,7 +181,12 @@ impl LocalNet {
         let mut faces = Vec::with_capacity(4 * self.faces.len());
         for &[i, j, k] in &self.faces {
             let (eij, ejk, eki) = (e(i, j), e(j, k), e(k, i));
-            faces.extend_from_slice(&[[i, eij, eki], [eij, j, ejk], [eki, ejk, k], [ejk, eki, eij]]);
+            faces.extend_from_slice(&[
+                [i, eij, eki],
+                [eij, j, ejk],
+                [eki, ejk, k],
+                [ejk, eki, eij],
+            ]);
         }
         let [p, q, r] = target;
         let (epq, eqr, erp) = (e(p, q), e(q, r), e(r, p));
@@ -284,7 +295,14 @@ pub fn evaluate(
                 net.apex(p8, p11),
             ];
             let box_basis = regular_basis(lv, lw);
-            let chain = [1.0, scale, scale, scale * scale, scale * scale, scale * scale];
+            let chain = [
+                1.0,
+                scale,
+                scale,
+                scale * scale,
+                scale * scale,
+                scale * scale,
+            ];
             let mut out = vec![[0.0; 6]; n];
             for (k, &lk) in lattice.iter().enumerate() {
                 for (c, o) in out.iter_mut().enumerate() {

@@ -113,9 +113,15 @@ mod tests {
         for &d in &AVAILABLE_DEGREES {
             let rule = TriangleRule::dunavant(d).unwrap();
             let total: f64 = rule.weights.iter().sum();
-            assert!((total - 0.5).abs() < 1e-14, "degree {d}: weights sum {total}");
+            assert!(
+                (total - 0.5).abs() < 1e-14,
+                "degree {d}: weights sum {total}"
+            );
             for p in &rule.points {
-                assert!(p[0] > 0.0 && p[1] > 0.0 && p[0] + p[1] < 1.0, "interior points");
+                assert!(
+                    p[0] > 0.0 && p[1] > 0.0 && p[0] + p[1] < 1.0,
+                    "interior points"
+                );
             }
             let mut worst_above: f64 = 0.0;
             for i in 0..=d + 1 {
@@ -140,9 +146,6 @@ mod tests {
 
     #[test]
     fn unknown_degree_is_an_error() {
-        assert_eq!(
-            TriangleRule::dunavant(3),
-            Err(UnknownDegree { degree: 3 })
-        );
+        assert_eq!(TriangleRule::dunavant(3), Err(UnknownDegree { degree: 3 }));
     }
 }

@@ -38,41 +38,7 @@ pub fn perturbed(mesh: &TriMesh, amplitude: f64, seed: u64) -> TriMesh {
     )
 }
 
-/// Temporary icosphere until the mesh module lands: icosahedron, midpoint split, projected.
+/// The icosphere of the mesh module (vertices on the unit sphere).
 pub fn icosphere(level: u32) -> TriMesh {
-    let phi = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<Vector3<f64>> = Vec::new();
-    for &a in &[-1.0, 1.0] {
-        for &b in &[-phi, phi] {
-            v.push(Vector3::new(0.0, a, b));
-            v.push(Vector3::new(a, b, 0.0));
-            v.push(Vector3::new(b, 0.0, a));
-        }
-    }
-    let mut faces = Vec::new();
-    for i in 0..12 {
-        for j in i + 1..12 {
-            for k in j + 1..12 {
-                let e = |a: usize, b: usize| ((v[a] - v[b]).norm() - 2.0).abs() < 1e-9;
-                if e(i, j) && e(j, k) && e(i, k) {
-                    let f = if v[i].dot(&(v[j] - v[i]).cross(&(v[k] - v[i]))) > 0.0 {
-                        [i as u32, j as u32, k as u32]
-                    } else {
-                        [i as u32, k as u32, j as u32]
-                    };
-                    faces.push(f);
-                }
-            }
-        }
-    }
-    let mut mesh = TriMesh::new(v.iter().map(|x| x.normalize()).collect(), faces).unwrap();
-    for _ in 0..level {
-        let fine = vesicle::subdivision::refine::loop_subdivide(&mesh).unwrap();
-        let mut x = mesh.vertices.clone();
-        for (a, b) in mesh.topology().edges() {
-            x.push((mesh.vertices[a as usize] + mesh.vertices[b as usize]).normalize());
-        }
-        mesh = fine.with_vertices(x);
-    }
-    mesh
+    vesicle::mesh::icosphere(level).expect("levels 0..=7 exist")
 }
