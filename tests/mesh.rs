@@ -876,11 +876,10 @@ fn check_flat_reference(sphere: &TriMesh, phi: f64, projection: ReferenceProject
     let what = format!("level {level} phi {phi} {projection:?}");
     let cap = align_cap(sphere, phi).unwrap();
     let (shape, solid) = flat_cap_with(sphere, phi, projection).unwrap();
-    if projection == ReferenceProjection::AlongAxis {
-        assert_eq!(
-            bits(&flat_cap(sphere, phi).unwrap().0),
-            bits(&shape),
-            "flat_cap is along the axis"
+    if projection == ReferenceProjection::default() {
+        assert!(
+            bits(&flat_cap(sphere, phi).unwrap().0) == bits(&shape),
+            "flat_cap uses the default projection"
         );
     }
     assert_eq!(solid.face_is_solid, cap.face_is_solid);
