@@ -12,6 +12,7 @@
 
 pub mod assembly;
 pub mod energy;
+pub mod error;
 pub mod geometry;
 pub mod mesh;
 pub mod model;

@@ -24,6 +24,11 @@ use crate::subdivision::LoopSurface;
 use nalgebra::Vector3;
 use std::f64::consts::PI;
 use std::ops::Range;
+use std::sync::Arc;
+
+pub mod vesicle;
+
+pub use vesicle::{Energies, Parameters, TermIndex, Vesicle};
 
 /// The solid domain on the discretized surface: which elements are solid and the
 /// reference metric at each of their quadrature points.
@@ -87,13 +92,13 @@ impl SolidPart {
 }
 
 /// Helfrich bending on all elements, with the solid's modulus on solid elements.
-pub struct Bending<'a> {
+pub struct Bending {
     pub fluid: Helfrich,
     pub solid: Helfrich,
-    pub is_solid: Option<&'a [bool]>,
+    pub is_solid: Option<Arc<SolidPart>>,
 }
 
-impl Integrand for Bending<'_> {
+impl Integrand for Bending {
     fn covers(&self, _e: usize) -> bool {
         true
     }
@@ -110,20 +115,20 @@ impl Integrand for Bending<'_> {
         scale: f64,
         out: &mut DensityDerivs,
     ) {
-        match self.is_solid {
-            Some(mask) if mask[e] => self.solid.accumulate(jet, order, scale, out),
+        match &self.is_solid {
+            Some(solid) if solid.is_solid[e] => self.solid.accumulate(jet, order, scale, out),
             _ => self.fluid.accumulate(jet, order, scale, out),
         }
     }
 }
 
 /// St Venant–Kirchhoff membrane energy of the solid elements.
-pub struct Membrane<'a> {
+pub struct Membrane {
     pub material: SvkMaterial,
-    pub solid: &'a SolidPart,
+    pub solid: Arc<SolidPart>,
 }
 
-impl Integrand for Membrane<'_> {
+impl Integrand for Membrane {
     fn covers(&self, e: usize) -> bool {
         self.solid.is_solid[e]
     }
@@ -145,15 +150,19 @@ impl Integrand for Membrane<'_> {
     }
 }
 
-/// Area of the elements whose solid flag equals `solid` (all elements without a mask).
-pub struct AreaOf<'a> {
-    pub mask: Option<&'a [bool]>,
+/// Area of the elements whose solid flag equals `solid` (all elements without a
+/// solid part).
+pub struct AreaOf {
+    pub mask: Option<Arc<SolidPart>>,
     pub solid: bool,
 }
 
-impl Integrand for AreaOf<'_> {
+impl Integrand for AreaOf {
     fn covers(&self, e: usize) -> bool {
-        self.mask.is_none_or(|m| m[e] == self.solid)
+        match &self.mask {
+            Some(part) => part.is_solid[e] == self.solid,
+            None => !self.solid,
+        }
     }
     fn slots(&self) -> Range<usize> {
         Area.slots()

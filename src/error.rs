@@ -1,0 +1,52 @@
+//! The crate's error type: every failure a user can cause names what is wrong.
+
+use crate::geometry::GeometryError;
+use crate::mesh::{IcosphereError, MeshError, MeshIoError, SolidError};
+use crate::subdivision::patch::PatchError;
+use crate::subdivision::quadrature::UnknownDegree;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    MeshIo(#[from] MeshIoError),
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error(transparent)]
+    Icosphere(#[from] IcosphereError),
+    #[error(transparent)]
+    Solid(#[from] SolidError),
+    #[error(transparent)]
+    Patch(#[from] PatchError),
+    #[error(transparent)]
+    Geometry(#[from] GeometryError),
+    #[error(transparent)]
+    Quadrature(#[from] UnknownDegree),
+    #[error("{field} = {value} is outside the allowed range {allowed}")]
+    Parameter {
+        field: &'static str,
+        value: String,
+        allowed: &'static str,
+    },
+    #[error("{path} exists; refusing to overwrite it without --force")]
+    WouldOverwrite { path: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Checks `lo < value < hi` (open) and finiteness, naming the field otherwise.
+pub fn check_open_range(field: &'static str, value: f64, lo: f64, hi: f64, allowed: &'static str) -> Result<f64> {
+    if value.is_finite() && value > lo && value < hi {
+        Ok(value)
+    } else {
+        Err(Error::Parameter {
+            field,
+            value: value.to_string(),
+            allowed,
+        })
+    }
+}

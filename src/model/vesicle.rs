@@ -1,0 +1,246 @@
+//! A vesicle ready to be evaluated: control mesh, Loop surface, solid domain,
+//! energy integrands, assembler and the reduced units of its parameters.
+//!
+//! Construction from a control mesh of the unit sphere and [`Parameters`]:
+//! - pure fluid (no `solid_fraction`): the mesh as given; the fluid-area target is
+//!   the area of its limit surface;
+//! - with a solid fraction Φ: the flat-cap start ([`crate::mesh::flat_cap`]); the
+//!   solid's reference area `A_s0` is measured on its flat reference and the fluid
+//!   area target is set to `A_f0 = A_s0 (1 − Φ)/Φ`, so that Φ = A_s0/(A_f0 + A_s0)
+//!   holds exactly rather than approximately as the labelled faces would give.
+//!
+//! Moduli: `B_f = 1`, `B_s = β`, `Y = B_s/(t̄ R)²` with `R = sqrt((A_f0 + A_s0)/4π)`,
+//! spontaneous curvature `c0 = c̄0 / R` (on fluid and solid alike).
+
+use super::{AreaOf, Bending, EnclosedVolume, Membrane, Reduced, SolidPart};
+use crate::assembly::{Assembler, Assembly, Integrand};
+use crate::energy::{Helfrich, Order, SvkMaterial};
+use crate::error::{check_open_range, Error, Result};
+use crate::geometry::SurfaceIntegrals;
+use crate::mesh::{flat_cap, TriMesh};
+use crate::subdivision::{LoopSurface, TriangleRule};
+use nalgebra::Vector3;
+use std::sync::Arc;
+
+/// Physical and numerical parameters of a vesicle, in the reduced groups.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Parameters {
+    /// Φ = A_s0 / A, in (0, 0.5); `None` for a pure-fluid vesicle.
+    pub solid_fraction: Option<f64>,
+    /// t̄ = sqrt(B_s/Y)/R, in (0, 10].
+    pub tbar: f64,
+    /// β = B_s/B_f, in (0, 1e4).
+    pub beta: f64,
+    /// Poisson ratio ν of the solid, in (−1, 1) (default 1/3; the paper gives none).
+    pub poisson: f64,
+    /// Reduced spontaneous curvature c̄0 = c0 R (preferred 2H; a sphere of radius R0
+    /// prefers c0 = −2/R0 with the outward normal).
+    pub spontaneous_curvature: f64,
+    /// Polynomial degree of the triangle quadrature (1, 2, 4, 5 or 6).
+    pub quadrature_degree: u32,
+}
+
+impl Default for Parameters {
+    fn default() -> Self {
+        Parameters {
+            solid_fraction: None,
+            tbar: 1e-2,
+            beta: 1.0,
+            poisson: 1.0 / 3.0,
+            spontaneous_curvature: 0.0,
+            quadrature_degree: 6,
+        }
+    }
+}
+
+impl Parameters {
+    /// Checks every field's range, naming the first one outside it.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(phi) = self.solid_fraction {
+            check_open_range("solid_fraction", phi, 0.0, 0.5, "(0, 0.5)")?;
+            check_open_range("tbar", self.tbar, 0.0, 10.0 + f64::EPSILON, "(0, 10]")?;
+            check_open_range("beta", self.beta, 0.0, 1e4, "(0, 1e4)")?;
+            check_open_range("poisson", self.poisson, -1.0, 1.0, "(-1, 1)")?;
+        }
+        if !self.spontaneous_curvature.is_finite() {
+            return Err(Error::Parameter {
+                field: "spontaneous_curvature",
+                value: self.spontaneous_curvature.to_string(),
+                allowed: "any finite number",
+            });
+        }
+        TriangleRule::dunavant(self.quadrature_degree)?;
+        Ok(())
+    }
+}
+
+/// Positions of the terms in [`Vesicle::terms`].
+#[derive(Clone, Copy, Debug)]
+pub struct TermIndex {
+    pub bending: usize,
+    pub strain: Option<usize>,
+    pub fluid_area: usize,
+    pub solid_area: Option<usize>,
+    pub volume: usize,
+}
+
+/// The energies and constrained quantities of a state (unreduced, B_f = 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Energies {
+    pub bending: f64,
+    pub strain: f64,
+    pub fluid_area: f64,
+    pub solid_area: f64,
+    pub volume: f64,
+}
+
+/// A discretized vesicle (see the module doc).
+pub struct Vesicle {
+    pub parameters: Parameters,
+    /// The control mesh (connectivity and the initial control points).
+    pub mesh: TriMesh,
+    pub surface: LoopSurface,
+    pub assembler: Assembler,
+    pub solid: Option<Arc<SolidPart>>,
+    pub terms: Vec<Box<dyn Integrand + Send>>,
+    pub index: TermIndex,
+    pub reduced: Reduced,
+    /// A_f0: the fluid area held fixed.
+    pub fluid_area_target: f64,
+    /// Y, the solid's 2D Young modulus (0 for a pure fluid).
+    pub young_modulus: f64,
+}
+
+impl Vesicle {
+    /// Builds the vesicle on a control mesh of the unit sphere (see the module doc).
+    pub fn new(sphere: &TriMesh, parameters: Parameters) -> Result<Self> {
+        parameters.validate()?;
+        let rule = TriangleRule::dunavant(parameters.quadrature_degree)?;
+        let (mesh, domain) = match parameters.solid_fraction {
+            Some(phi) => {
+                let (shape, domain) = flat_cap(sphere, phi)?;
+                (shape, Some(domain))
+            }
+            None => (sphere.clone(), None),
+        };
+        let surface = LoopSurface::new(&mesh, rule)?;
+        let assembler = Assembler::new(&surface);
+        let solid = match &domain {
+            Some(d) => Some(Arc::new(SolidPart::new(
+                &surface,
+                d.face_is_solid.clone(),
+                &d.reference_vertices,
+            )?)),
+            None => None,
+        };
+        let (fluid_area_target, total_area) = match (&solid, parameters.solid_fraction) {
+            (Some(s), Some(phi)) => {
+                let af = s.reference_area * (1.0 - phi) / phi;
+                (af, af + s.reference_area)
+            }
+            _ => {
+                let a = SurfaceIntegrals::of(&surface, &mesh.vertices)?.area;
+                (a, a)
+            }
+        };
+        let reduced = Reduced::new(1.0, total_area);
+        let c0 = parameters.spontaneous_curvature / reduced.radius;
+        let bending_solid = parameters.beta;
+        let young_modulus = if solid.is_some() {
+            reduced.young_modulus(bending_solid, parameters.tbar)
+        } else {
+            0.0
+        };
+        let mut terms: Vec<Box<dyn Integrand + Send>> = Vec::new();
+        let mut push = |t: Box<dyn Integrand + Send>| {
+            terms.push(t);
+            terms.len() - 1
+        };
+        let bending = push(Box::new(Bending {
+            fluid: Helfrich::with_spontaneous_curvature(1.0, c0),
+            solid: Helfrich::with_spontaneous_curvature(bending_solid, c0),
+            is_solid: solid.clone(),
+        }));
+        let strain = solid.as_ref().map(|s| {
+            push(Box::new(Membrane {
+                material: SvkMaterial {
+                    young: young_modulus,
+                    poisson: parameters.poisson,
+                },
+                solid: s.clone(),
+            }))
+        });
+        let fluid_area = push(Box::new(AreaOf {
+            mask: solid.clone(),
+            solid: false,
+        }));
+        let solid_area = solid.as_ref().map(|s| {
+            push(Box::new(AreaOf {
+                mask: Some(s.clone()),
+                solid: true,
+            }))
+        });
+        let volume = push(Box::new(EnclosedVolume));
+        Ok(Vesicle {
+            parameters,
+            mesh,
+            surface,
+            assembler,
+            solid,
+            terms,
+            index: TermIndex {
+                bending,
+                strain,
+                fluid_area,
+                solid_area,
+                volume,
+            },
+            reduced,
+            fluid_area_target,
+            young_modulus,
+        })
+    }
+
+    pub fn n_vertices(&self) -> usize {
+        self.surface.n_vertices()
+    }
+
+    /// The integrands as trait objects, in the order of [`TermIndex`].
+    pub fn integrands(&self) -> Vec<&dyn Integrand> {
+        self.terms.iter().map(|t| t.as_ref() as &dyn Integrand).collect()
+    }
+
+    /// Buffers for [`Vesicle::assemble`].
+    pub fn workspace(&self) -> Assembly {
+        self.assembler
+            .workspace(self.terms.len(), self.surface.n_elements())
+    }
+
+    /// Values (and derivatives up to `order`) of all terms at control points `x`;
+    /// the Hessian is that of Σ_t `coefficients[t]` F_t.
+    pub fn assemble(&self, x: &[Vector3<f64>], coefficients: &[f64], order: Order, ws: &mut Assembly) {
+        self.assembler
+            .assemble(&self.surface, x, &self.integrands(), coefficients, order, ws);
+    }
+
+    /// The energies and constrained quantities at `x`.
+    pub fn energies(&self, x: &[Vector3<f64>]) -> Energies {
+        let mut ws = self.workspace();
+        let zeros = vec![0.0; self.terms.len()];
+        self.assemble(x, &zeros, Order::Value, &mut ws);
+        self.energies_from(&ws)
+    }
+
+    /// Reads the energies out of an assembled workspace.
+    pub fn energies_from(&self, ws: &Assembly) -> Energies {
+        let i = &self.index;
+        Energies {
+            bending: ws.values[i.bending],
+            strain: i.strain.map_or(0.0, |k| ws.values[k]),
+            fluid_area: ws.values[i.fluid_area],
+            solid_area: i.solid_area.map_or(0.0, |k| ws.values[k]),
+            volume: ws.values[i.volume],
+        }
+    }
+}
