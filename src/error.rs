@@ -39,7 +39,13 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Checks `lo < value < hi` (open) and finiteness, naming the field otherwise.
-pub fn check_open_range(field: &'static str, value: f64, lo: f64, hi: f64, allowed: &'static str) -> Result<f64> {
+pub fn check_open_range(
+    field: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    allowed: &'static str,
+) -> Result<f64> {
     if value.is_finite() && value > lo && value < hi {
         Ok(value)
     } else {

@@ -26,6 +26,7 @@ use std::f64::consts::PI;
 use std::ops::Range;
 use std::sync::Arc;
 
+pub mod check;
 pub mod vesicle;
 
 pub use vesicle::{Energies, Parameters, TermIndex, Vesicle};

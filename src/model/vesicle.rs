@@ -206,9 +206,28 @@ impl Vesicle {
         self.surface.n_vertices()
     }
 
+    /// Names of the terms, in the order of [`TermIndex`].
+    pub fn term_names(&self) -> Vec<&'static str> {
+        let i = &self.index;
+        let mut names = vec![""; self.terms.len()];
+        names[i.bending] = "bending";
+        names[i.fluid_area] = "fluid_area";
+        names[i.volume] = "volume";
+        if let Some(k) = i.strain {
+            names[k] = "strain";
+        }
+        if let Some(k) = i.solid_area {
+            names[k] = "solid_area";
+        }
+        names
+    }
+
     /// The integrands as trait objects, in the order of [`TermIndex`].
     pub fn integrands(&self) -> Vec<&dyn Integrand> {
-        self.terms.iter().map(|t| t.as_ref() as &dyn Integrand).collect()
+        self.terms
+            .iter()
+            .map(|t| t.as_ref() as &dyn Integrand)
+            .collect()
     }
 
     /// Buffers for [`Vesicle::assemble`].
@@ -219,9 +238,21 @@ impl Vesicle {
 
     /// Values (and derivatives up to `order`) of all terms at control points `x`;
     /// the Hessian is that of Σ_t `coefficients[t]` F_t.
-    pub fn assemble(&self, x: &[Vector3<f64>], coefficients: &[f64], order: Order, ws: &mut Assembly) {
-        self.assembler
-            .assemble(&self.surface, x, &self.integrands(), coefficients, order, ws);
+    pub fn assemble(
+        &self,
+        x: &[Vector3<f64>],
+        coefficients: &[f64],
+        order: Order,
+        ws: &mut Assembly,
+    ) {
+        self.assembler.assemble(
+            &self.surface,
+            x,
+            &self.integrands(),
+            coefficients,
+            order,
+            ws,
+        );
     }
 
     /// The energies and constrained quantities at `x`.

@@ -1,0 +1,155 @@
+//! Derivative checks of the assembled energies against central finite differences.
+//!
+//! For every term F_t of a [`Vesicle`] and random directions d (entries uniform in
+//! [−1, 1], scaled by the vesicle radius R), with step h = 1e-5:
+//! - gradient: `∇F_t·d` against `(F_t(x + hd) − F_t(x − hd)) / 2h`;
+//! - Hessian: `∇²F_t d` against `(∇F_t(x + hd) − ∇F_t(x − hd)) / 2h`, compared as
+//!   vectors in the Euclidean norm.
+//! Central differences have truncation error O(h²) ≈ 1e-10 relative here and
+//! round-off ≈ ε/h ≈ 1e-11, so exact derivatives give errors near 1e-9 and a wrong
+//! term shows up many orders above. Relative errors are |a − b| / max(|a|, |b|, floor),
+//! the floor (1e-8 of the term's own scale) keeping a term that vanishes at x (the
+//! strain energy at its reference) from dividing round-off by zero.
+
+use super::Vesicle;
+use crate::assembly::HessianPattern;
+use crate::energy::Order;
+use nalgebra::Vector3;
+
+/// Worst relative errors of one term.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TermCheck {
+    pub name: &'static str,
+    pub gradient_rel_error: f64,
+    pub hessian_rel_error: f64,
+}
+
+/// Worst relative errors over all terms and directions.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DerivativeCheck {
+    pub gradient_rel_error: f64,
+    pub hessian_rel_error: f64,
+    pub per_term: Vec<TermCheck>,
+}
+
+/// Deterministic uniform numbers in [−1, 1) (splitmix64): the check must be
+/// reproducible from its seed alone.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+/// `y = H d` for a symmetric matrix stored as its upper triangle in `pattern`.
+pub fn symmetric_upper_matvec(pattern: &HessianPattern, values: &[f64], d: &[f64], y: &mut [f64]) {
+    y.fill(0.0);
+    let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+    for j in 0..pattern.n_dofs() {
+        for p in cp[j]..cp[j + 1] {
+            let i = ri[p];
+            y[i] += values[p] * d[j];
+            if i != j {
+                y[j] += values[p] * d[i];
+            }
+        }
+    }
+}
+
+fn rel(a: f64, b: f64, floor: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs()).max(floor).max(f64::MIN_POSITIVE)
+}
+
+/// Compares every term's gradient and Hessian with central differences along
+/// `n_directions` random directions (see the module doc).
+pub fn check_derivatives(
+    vesicle: &Vesicle,
+    x: &[Vector3<f64>],
+    n_directions: usize,
+    seed: u64,
+) -> DerivativeCheck {
+    let nt = vesicle.terms.len();
+    let n = 3 * x.len();
+    let h = 1e-5;
+    let scale = vesicle.reduced.radius;
+    let pattern = vesicle.assembler.pattern();
+    let mut ws = vesicle.workspace();
+    // Each term's own Hessian (coefficient vector e_t).
+    let mut hessians = Vec::with_capacity(nt);
+    let mut values = vec![0.0; nt];
+    let mut gradients = Vec::with_capacity(nt);
+    for t in 0..nt {
+        let mut c = vec![0.0; nt];
+        c[t] = 1.0;
+        vesicle.assemble(x, &c, Order::Hessian, &mut ws);
+        hessians.push(ws.hessian.clone());
+        if t == 0 {
+            values.copy_from_slice(&ws.values);
+            gradients = ws.gradients.clone();
+        }
+    }
+    let zeros = vec![0.0; nt];
+    let mut rng = SplitMix(seed);
+    let mut worst = vec![(0.0f64, 0.0f64); nt];
+    let mut hd = vec![0.0; n];
+    for _ in 0..n_directions {
+        let d: Vec<f64> = (0..n).map(|_| scale * rng.next()).collect();
+        let shifted = |s: f64| -> Vec<Vector3<f64>> {
+            x.iter()
+                .enumerate()
+                .map(|(i, p)| p + s * Vector3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2]))
+                .collect()
+        };
+        vesicle.assemble(&shifted(h), &zeros, Order::Gradient, &mut ws);
+        let (fp, gp) = (ws.values.clone(), ws.gradients.clone());
+        vesicle.assemble(&shifted(-h), &zeros, Order::Gradient, &mut ws);
+        let (fm, gm) = (&ws.values, &ws.gradients);
+        let d_norm = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        for t in 0..nt {
+            let g = &gradients[t];
+            let g_norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let analytic: f64 = g.iter().zip(&d).map(|(a, b)| a * b).sum();
+            let fd = (fp[t] - fm[t]) / (2.0 * h);
+            let floor = 1e-8 * (g_norm * d_norm + values[t].abs());
+            worst[t].0 = worst[t].0.max(rel(analytic, fd, floor));
+
+            symmetric_upper_matvec(pattern, &hessians[t], &d, &mut hd);
+            let mut diff2 = 0.0;
+            let mut fd2 = 0.0;
+            for k in 0..n {
+                let fdk = (gp[t][k] - gm[t][k]) / (2.0 * h);
+                diff2 += (hd[k] - fdk).powi(2);
+                fd2 += fdk * fdk;
+            }
+            let hd_norm = hd.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let floor = 1e-8 * (hd_norm + g_norm / scale);
+            let e = diff2.sqrt() / hd_norm.max(fd2.sqrt()).max(floor).max(f64::MIN_POSITIVE);
+            worst[t].1 = worst[t].1.max(e);
+        }
+    }
+    let names = vesicle.term_names();
+    let per_term: Vec<TermCheck> = (0..nt)
+        .map(|t| TermCheck {
+            name: names[t],
+            gradient_rel_error: worst[t].0,
+            hessian_rel_error: worst[t].1,
+        })
+        .collect();
+    DerivativeCheck {
+        gradient_rel_error: per_term
+            .iter()
+            .map(|c| c.gradient_rel_error)
+            .fold(0.0, f64::max),
+        hessian_rel_error: per_term
+            .iter()
+            .map(|c| c.hessian_rel_error)
+            .fold(0.0, f64::max),
+        per_term,
+    }
+}
