@@ -16,4 +16,5 @@ pub mod error;
 pub mod geometry;
 pub mod mesh;
 pub mod model;
+pub mod solve;
 pub mod subdivision;
