@@ -16,5 +16,7 @@ pub mod error;
 pub mod geometry;
 pub mod mesh;
 pub mod model;
+pub mod random;
+pub mod report;
 pub mod solve;
 pub mod subdivision;

@@ -14,6 +14,7 @@
 use super::Vesicle;
 use crate::assembly::HessianPattern;
 use crate::energy::Order;
+use crate::random::SplitMix;
 use nalgebra::Vector3;
 
 /// Worst relative errors of one term.
@@ -30,21 +31,6 @@ pub struct DerivativeCheck {
     pub gradient_rel_error: f64,
     pub hessian_rel_error: f64,
     pub per_term: Vec<TermCheck>,
-}
-
-/// Deterministic uniform numbers in [−1, 1) (splitmix64): the check must be
-/// reproducible from its seed alone.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
 }
 
 /// `y = H d` for a symmetric matrix stored as its upper triangle in `pattern`.

@@ -1,0 +1,154 @@
+//! Validation studies that regenerate the tables of validation/RESULTS.md
+//! (`vesicle validate`). Each study returns a markdown section and whether its
+//! stated tolerances were met; the numbers are measured when the command runs.
+
+use crate::error::Result;
+use crate::geometry::SurfaceIntegrals;
+use crate::mesh::icosphere;
+use crate::model::check::check_derivatives;
+use crate::model::{Parameters, Vesicle};
+use crate::random::SplitMix;
+use crate::subdivision::{LoopSurface, TriangleRule};
+use nalgebra::Vector3;
+use std::fmt::Write;
+use std::time::Instant;
+
+/// One study's markdown and verdict.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Section {
+    pub name: &'static str,
+    pub passed: bool,
+    pub markdown: String,
+    pub wall_s: f64,
+}
+
+/// Gauss–Bonnet and the bending integral of icospheres (vertices on the unit sphere).
+pub fn sphere_geometry(levels: std::ops::RangeInclusive<u32>) -> Result<Section> {
+    let t0 = Instant::now();
+    let mut md = String::new();
+    writeln!(md, "| level | vertices | ∫K dA/4π − 1 | ∫(2H)² dA/16π − 1 | order | v̄ − 1 | tables (s) | integrals (s) |").ok();
+    writeln!(md, "|---|---|---|---|---|---|---|---|").ok();
+    let mut passed = true;
+    let mut prev: Option<f64> = None;
+    for level in levels {
+        let mesh = icosphere(level)?;
+        let t = Instant::now();
+        let s = LoopSurface::new(&mesh, TriangleRule::default())?;
+        let t_tables = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let i = SurfaceIntegrals::of(&s, &mesh.vertices)?;
+        let t_int = t.elapsed().as_secs_f64();
+        let gb = i.gauss_bonnet - 1.0;
+        let bend = i.bending_integral - 1.0;
+        let order = prev.map_or("".to_string(), |p| format!("{:.2}", (p / bend).log2()));
+        prev = Some(bend);
+        if level >= 4 && gb.abs() >= 1e-6 {
+            passed = false;
+        }
+        writeln!(
+            md,
+            "| {level} | {} | {gb:+.2e} | {bend:.3e} | {order} | {:+.2e} | {t_tables:.3} | {t_int:.3} |",
+            mesh.n_vertices(),
+            i.reduced_volume() - 1.0
+        )
+        .ok();
+    }
+    Ok(Section {
+        name: "sphere-geometry",
+        passed,
+        markdown: md,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Gauss–Bonnet on a perturbed level-4 icosphere for each quadrature rule and
+/// composite depth at extraordinary elements: the error is quadrature error.
+pub fn quadrature_study() -> Result<Section> {
+    let t0 = Instant::now();
+    let mesh = icosphere(4)?;
+    // Random displacement of 5% of the edge length (≈ 1/16 at level 4).
+    let mut rng = SplitMix(21);
+    let rough: Vec<Vector3<f64>> = mesh
+        .vertices
+        .iter()
+        .map(|p| p + 0.05 / 16.0 * rng.vector())
+        .collect();
+    let mut md = String::new();
+    writeln!(
+        md,
+        "| rule degree (points) | depth 0 | depth 1 | depth 3 | depth 5 |"
+    )
+    .ok();
+    writeln!(md, "|---|---|---|---|---|").ok();
+    let mut best = f64::INFINITY;
+    for degree in [2, 4, 5, 6] {
+        let rule = TriangleRule::dunavant(degree)?;
+        let mut row = format!("| {degree} ({}) |", rule.len());
+        for depth in [0, 1, 3, 5] {
+            let s = LoopSurface::with_irregular_depth(&mesh, rule.clone(), depth)?;
+            let gb = SurfaceIntegrals::of(&s, &rough)?.gauss_bonnet - 1.0;
+            if degree == 6 && depth == 3 {
+                best = gb.abs();
+            }
+            write!(row, " {gb:+.2e} |").ok();
+        }
+        writeln!(md, "{row}").ok();
+    }
+    Ok(Section {
+        name: "quadrature",
+        passed: best < 1e-6,
+        markdown: md,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Largest relative errors of every term's gradient and Hessian against central
+/// differences, on strained composite and pure-fluid vesicles.
+pub fn derivative_checks() -> Result<Section> {
+    let t0 = Instant::now();
+    let mut md = String::new();
+    writeln!(
+        md,
+        "| case | term | gradient rel. error | Hessian rel. error |"
+    )
+    .ok();
+    writeln!(md, "|---|---|---|---|").ok();
+    let mut passed = true;
+    let composite = Parameters {
+        solid_fraction: Some(0.15),
+        tbar: 0.05,
+        beta: 3.0,
+        spontaneous_curvature: 0.5,
+        ..Parameters::default()
+    };
+    for (name, level, params) in [
+        ("composite Φ=0.15 t̄=0.05 β=3 c̄0=0.5, level 2", 2, composite),
+        ("composite, level 3", 3, composite),
+        ("fluid, level 3", 3, Parameters::default()),
+    ] {
+        let v = Vesicle::new(&icosphere(level)?, params)?;
+        let mut rng = SplitMix(1);
+        let x: Vec<Vector3<f64>> = v
+            .mesh
+            .vertices
+            .iter()
+            .map(|p| p + 0.02 * rng.vector())
+            .collect();
+        let check = check_derivatives(&v, &x, 3, 17);
+        for t in &check.per_term {
+            passed &= t.gradient_rel_error < 1e-7 && t.hessian_rel_error < 1e-7;
+            writeln!(
+                md,
+                "| {name} | {} | {:.1e} | {:.1e} |",
+                t.name, t.gradient_rel_error, t.hessian_rel_error
+            )
+            .ok();
+        }
+    }
+    Ok(Section {
+        name: "derivatives",
+        passed,
+        markdown: md,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
