@@ -29,6 +29,12 @@ pub enum Error {
     },
     #[error("{path} exists; refusing to overwrite it without --force")]
     WouldOverwrite { path: String },
+    #[error(
+        "{path}: cannot tell which mesh format to write: the file name must end in .off or .ply"
+    )]
+    OutputFormat { path: String },
+    #[error("cannot encode the JSON summary: {0}")]
+    Json(#[from] serde_json::Error),
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -39,7 +45,13 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Checks `lo < value < hi` (open) and finiteness, naming the field otherwise.
-pub fn check_open_range(field: &'static str, value: f64, lo: f64, hi: f64, allowed: &'static str) -> Result<f64> {
+pub fn check_open_range(
+    field: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    allowed: &'static str,
+) -> Result<f64> {
     if value.is_finite() && value > lo && value < hi {
         Ok(value)
     } else {

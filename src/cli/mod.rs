@@ -1,0 +1,186 @@
+//! The command line: argument parsing (clap derive), the input handling shared by the
+//! subcommands, and the dispatch to one module per subcommand.
+//!
+//! A subcommand parses, calls the library and returns a [`Report`]; printing it (human
+//! or `--json`) and turning errors into `error: <message>` with exit code 2 happen once,
+//! here. Every failure a user can cause is a [`vesicle::error::Error`], so none of them
+//! shows up as a panic. Cheap checks (parameter ranges, output path) come before the
+//! mesh is read, so that a typo fails at once rather than after a long set-up.
+//!
+//! Flags carry the physics names of PHYSICS.md (`--solid-fraction`, `--tbar`, ...);
+//! their defaults are read from [`Parameters::default`], the single source of them.
+
+mod energy;
+mod geometry;
+mod mesh;
+mod report;
+
+use clap::{Args, Parser, Subcommand};
+use report::Report;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use vesicle::error::{check_open_range, Result};
+use vesicle::mesh::{flat_cap, read_mesh, SolidDomain, TriMesh};
+use vesicle::model::Parameters;
+use vesicle::subdivision::TriangleRule;
+
+/// Exit code of every failure: clap uses 2 for usage errors, and a wrong value is one.
+const FAILURE: u8 = 2;
+
+/// Shapes and energies of lipid vesicles carrying a solid domain, discretized with C1
+/// Loop-subdivision thin-shell elements. Energies are reduced by 8πB_f; see README.md
+/// and docs/conventions.md for units and signs.
+#[derive(Parser, Debug)]
+#[command(name = "vesicle", version)]
+struct Cli {
+    /// Print one JSON object as the last line of standard output instead of the
+    /// human-readable report.
+    #[arg(long, global = true)]
+    json: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Write control meshes.
+    #[command(subcommand)]
+    Mesh(mesh::MeshCommand),
+    /// Area, volume and curvature integrals of the limit surface of a control mesh.
+    Geometry(geometry::GeometryArgs),
+    /// Energies (reduced by 8πB_f) of a vesicle at the shape of a control mesh.
+    Energy(energy::EnergyArgs),
+}
+
+/// Runs the command line of this process and returns its exit code.
+pub fn run() -> ExitCode {
+    // `parse` prints clap's own usage errors and exits with its code (2), or 0 for --help.
+    let cli = Cli::parse();
+    let report = match &cli.command {
+        Command::Mesh(command) => mesh::run(command),
+        Command::Geometry(args) => geometry::run(args),
+        Command::Energy(args) => energy::run(args),
+    };
+    match report.and_then(|r| r.print(cli.json)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            // Nothing sensible is left to do if stderr itself is gone.
+            let _ = writeln!(std::io::stderr(), "error: {error}");
+            ExitCode::from(FAILURE)
+        }
+    }
+}
+
+/// The control mesh to read.
+#[derive(Args, Debug)]
+pub struct MeshInput {
+    /// Control mesh (.off or .ply): closed, oriented, genus 0, faces counter-clockwise
+    /// seen from outside.
+    #[arg(long, value_name = "FILE")]
+    pub mesh: PathBuf,
+}
+
+impl MeshInput {
+    /// Reads and validates the mesh (every problem is reported with the file's name).
+    pub fn load(&self) -> Result<TriMesh> {
+        Ok(read_mesh(&self.mesh)?)
+    }
+}
+
+/// The solid domain, if any.
+#[derive(Args, Debug)]
+pub struct SolidInput {
+    /// Solid area fraction Φ = A_s0/A in (0, 0.5): a solid cap around +z, in the
+    /// flat-cap initial shape (the mesh must then be a unit-sphere control mesh).
+    /// Without it the vesicle is a pure fluid.
+    #[arg(long, value_name = "PHI", allow_negative_numbers = true)]
+    pub solid_fraction: Option<f64>,
+}
+
+impl SolidInput {
+    /// The solid fraction, checked against its range.
+    pub fn validated(&self) -> Result<Option<f64>> {
+        self.solid_fraction
+            .map(|phi| check_open_range("solid_fraction", phi, 0.0, 0.5, "(0, 0.5)"))
+            .transpose()
+    }
+}
+
+/// The quadrature rule of the elements.
+#[derive(Args, Debug)]
+pub struct QuadratureInput {
+    /// Polynomial degree of the Dunavant rule on each element (1, 2, 4, 5 or 6);
+    /// elements at extraordinary vertices get a composite rule on top.
+    #[arg(long, value_name = "D", default_value_t = Parameters::default().quadrature_degree)]
+    pub quadrature_degree: u32,
+}
+
+impl QuadratureInput {
+    pub fn rule(&self) -> Result<TriangleRule> {
+        Ok(TriangleRule::dunavant(self.quadrature_degree)?)
+    }
+}
+
+/// The physical parameters of a vesicle, in the reduced groups of PHYSICS.md.
+#[derive(Args, Debug)]
+pub struct ParameterInput {
+    #[command(flatten)]
+    pub solid: SolidInput,
+    /// Reduced elastic thickness t̄ = sqrt(B_s/Y)/R of the solid, in (0, 10].
+    #[arg(long, value_name = "T", requires = "solid_fraction", allow_negative_numbers = true,
+          default_value_t = Parameters::default().tbar)]
+    pub tbar: f64,
+    /// Bending ratio β = B_s/B_f, in (0, 1e4).
+    #[arg(long, value_name = "B", requires = "solid_fraction", allow_negative_numbers = true,
+          default_value_t = Parameters::default().beta)]
+    pub beta: f64,
+    /// Poisson ratio ν of the solid, in (-1, 1) (the parameter `poisson`; the paper
+    /// gives none).
+    #[arg(long, visible_alias = "poisson", value_name = "NU", requires = "solid_fraction",
+          allow_negative_numbers = true, default_value_t = Parameters::default().poisson)]
+    pub nu: f64,
+    /// Reduced spontaneous curvature c̄0 = c0 R (preferred 2H, on fluid and solid);
+    /// with the outward normal a sphere of radius R0 prefers c0 = -2/R0.
+    #[arg(long, value_name = "C", allow_negative_numbers = true,
+          default_value_t = Parameters::default().spontaneous_curvature)]
+    pub spontaneous_curvature: f64,
+    #[command(flatten)]
+    pub quadrature: QuadratureInput,
+}
+
+impl ParameterInput {
+    /// The parameters, validated (the error names the first field out of range).
+    pub fn parameters(&self) -> Result<Parameters> {
+        let parameters = Parameters {
+            solid_fraction: self.solid.solid_fraction,
+            tbar: self.tbar,
+            beta: self.beta,
+            poisson: self.nu,
+            spontaneous_curvature: self.spontaneous_curvature,
+            quadrature_degree: self.quadrature.quadrature_degree,
+        };
+        parameters.validate()?;
+        Ok(parameters)
+    }
+}
+
+/// The initial shape on a control mesh: with a solid fraction the flat-cap shape and its
+/// solid domain (the mesh must be a control mesh of the unit sphere), else the mesh itself.
+pub fn initial_shape(
+    mesh: &TriMesh,
+    solid_fraction: Option<f64>,
+) -> Result<(TriMesh, Option<SolidDomain>)> {
+    Ok(match solid_fraction {
+        Some(phi) => {
+            let (shape, domain) = flat_cap(mesh, phi)?;
+            (shape, Some(domain))
+        }
+        None => (mesh.clone(), None),
+    })
+}
+
+/// A path as the user wrote it, for messages and reports.
+pub fn shown(path: &Path) -> String {
+    path.display().to_string()
+}

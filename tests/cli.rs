@@ -1,0 +1,491 @@
+//! Tests of the `vesicle` binary as a user runs it: the files it writes, the numbers it
+//! reports with `--json`, and how it fails on bad input (exit code 2, a message naming
+//! what is wrong, never a panic).
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Runs the binary from the repository root, so that `meshes/...` paths work.
+fn vesicle(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vesicle"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the vesicle binary runs")
+}
+
+fn stdout(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Runs a command that must succeed and parses the last line of its stdout, which
+/// `--json` guarantees to be exactly one JSON object.
+fn json(args: &[&str]) -> Value {
+    let out = vesicle(args);
+    assert!(out.status.success(), "{args:?} failed: {}", stderr(&out));
+    let text = stdout(&out);
+    let last = text.lines().last().expect("some output");
+    let value: Value = serde_json::from_str(last)
+        .unwrap_or_else(|e| panic!("last stdout line is not JSON ({e}): {last}"));
+    assert!(value.is_object(), "not an object: {last}");
+    value
+}
+
+/// A finite number field of a JSON summary.
+fn number(summary: &Value, field: &str) -> f64 {
+    let x = summary[field]
+        .as_f64()
+        .unwrap_or_else(|| panic!("field `{field}` missing or not a number in {summary}"));
+    assert!(x.is_finite(), "field `{field}` = {x}");
+    x
+}
+
+/// Runs a command that must fail as a user error: exit code 2, `error:` on stderr with
+/// every one of `needles`, and no panic.
+fn fails_with(args: &[&str], needles: &[&str]) {
+    let out = vesicle(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: stderr: {err}");
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    assert!(err.starts_with("error:"), "{args:?}: stderr: {err}");
+    for needle in needles {
+        assert!(err.contains(needle), "{args:?}: `{needle}` not in: {err}");
+    }
+}
+
+/// A path in the temporary directory unique to this process and test (no file yet).
+fn scratch(name: &str) -> PathBuf {
+    let path = std::env::temp_dir().join(format!("vesicle-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    path
+}
+
+fn arg(path: &Path) -> &str {
+    path.to_str().expect("temporary paths are UTF-8")
+}
+
+fn shipped(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("meshes")
+        .join(name)
+}
+
+// ------------------------------------------------------------------ mesh icosphere
+
+#[test]
+fn icosphere_level_3_is_the_shipped_mesh() {
+    let path = scratch("icosphere-3.off");
+    let summary = json(&[
+        "mesh",
+        "icosphere",
+        "--level",
+        "3",
+        "-o",
+        arg(&path),
+        "--json",
+    ]);
+    let written = std::fs::read(&path).unwrap();
+    assert!(
+        written == std::fs::read(shipped("icosphere-3.off")).unwrap(),
+        "written file differs from meshes/icosphere-3.off"
+    );
+    assert_eq!(summary["vertices"], 642);
+    assert_eq!(summary["faces"], 1280);
+    assert_eq!(summary["edges"], 1920);
+    assert_eq!(summary["quality"]["valence_histogram"]["5"], 12);
+    assert!(summary.get("solid_faces").is_none(), "{summary}");
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn icosphere_refuses_to_overwrite_without_force() {
+    let path = scratch("overwrite.off");
+    std::fs::write(&path, "keep me").unwrap();
+    let args = ["mesh", "icosphere", "--level", "1", "-o", arg(&path)];
+    fails_with(&args, &[arg(&path), "--force"]);
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "keep me");
+
+    let forced = vesicle(&[&args[..], &["--force"]].concat());
+    assert!(forced.status.success(), "{}", stderr(&forced));
+    assert!(std::fs::read_to_string(&path)
+        .unwrap()
+        .starts_with("OFF\n42 80 120\n"));
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn icosphere_with_a_solid_fraction_reports_its_solid_faces() {
+    let path = scratch("cap.off");
+    let summary = json(&[
+        "mesh",
+        "icosphere",
+        "--level",
+        "3",
+        "--solid-fraction",
+        "0.15",
+        "-o",
+        arg(&path),
+        "--json",
+    ]);
+    // meshes/README.md: 180 solid faces at level 3, Φ = 0.15.
+    assert_eq!(summary["solid_faces"], 180);
+    // The flat cap moved the solid's control points off the sphere, onto z = 1 − 2Φ.
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        text.lines().any(|l| l == "0 0 0.7"),
+        "pole not on the cap's plane"
+    );
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn icosphere_rejects_bad_levels_and_output_paths() {
+    let path = scratch("level9.off");
+    fails_with(
+        &["mesh", "icosphere", "--level", "9", "-o", arg(&path)],
+        &["level", "0..=7"],
+    );
+    assert!(!path.exists());
+    fails_with(
+        &[
+            "mesh",
+            "icosphere",
+            "--level",
+            "1",
+            "-o",
+            arg(&scratch("mesh.txt")),
+        ],
+        &[".off or .ply"],
+    );
+    let missing_dir = std::env::temp_dir()
+        .join(format!("vesicle-cli-{}-no-such-dir", std::process::id()))
+        .join("x.off");
+    fails_with(
+        &["mesh", "icosphere", "--level", "1", "-o", arg(&missing_dir)],
+        &["cannot write"],
+    );
+}
+
+// ------------------------------------------------------------------ geometry
+
+#[test]
+fn geometry_of_the_level_4_icosphere_is_a_sphere() {
+    let g = json(&["geometry", "--mesh", "meshes/icosphere-4.off", "--json"]);
+    assert_eq!(g["vertices"], 2562);
+    assert_eq!(g["faces"], 5120);
+    assert!((number(&g, "gauss_bonnet") - 1.0).abs() < 1e-6, "{g}");
+    assert!((number(&g, "reduced_volume") - 1.0).abs() < 1e-4, "{g}");
+    assert!((number(&g, "bending_integral") - 1.0).abs() < 2e-3, "{g}");
+    // The limit surface lies just inside the unit control sphere.
+    let area = number(&g, "area");
+    assert!(area < 4.0 * std::f64::consts::PI && area > 12.4, "{g}");
+    assert!(number(&g, "wall_s") >= 0.0);
+    assert!(number(&g["quality"], "min_angle_deg") > 50.0, "{g}");
+    assert!(g.get("solid_area_fraction").is_none(), "{g}");
+}
+
+#[test]
+fn geometry_of_the_flat_cap_has_the_requested_solid_fraction() {
+    let g = json(&[
+        "geometry",
+        "--mesh",
+        "meshes/icosphere-4.off",
+        "--solid-fraction",
+        "0.15",
+        "--json",
+    ]);
+    assert!(
+        (number(&g, "solid_area_fraction") - 0.15).abs() < 0.03,
+        "{g}"
+    );
+    // The flat disc of the reference has radius sin θ_c: area 4πΦ(1 − Φ), up to the
+    // discretization of its rim.
+    let disc = 4.0 * std::f64::consts::PI * 0.15 * 0.85;
+    assert!(
+        (number(&g, "reference_solid_area") / disc - 1.0).abs() < 0.02,
+        "{g}"
+    );
+    assert_eq!(g["solid_faces"], 765);
+    // Still a closed genus-0 C1 surface.
+    assert!((number(&g, "gauss_bonnet") - 1.0).abs() < 1e-3, "{g}");
+}
+
+#[test]
+fn geometry_prints_a_readable_report_by_default() {
+    let out = vesicle(&["geometry", "--mesh", "meshes/icosphere-3.off"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    for field in [
+        "area",
+        "reduced_volume",
+        "bending_integral",
+        "gauss_bonnet",
+        "quality",
+    ] {
+        assert!(
+            text.lines().any(|l| l.trim_start().starts_with(field)),
+            "{field}: {text}"
+        );
+    }
+    assert!(!text.trim_start().starts_with('{'), "{text}");
+}
+
+// ------------------------------------------------------------------ energy
+
+#[test]
+fn energy_of_the_flat_cap_has_no_strain() {
+    let e = json(&[
+        "energy",
+        "--mesh",
+        "meshes/icosphere-4.off",
+        "--solid-fraction",
+        "0.15",
+        "--tbar",
+        "1e-2",
+        "--json",
+    ]);
+    for field in [
+        "energy",
+        "bending",
+        "strain",
+        "fluid_area",
+        "solid_area",
+        "volume",
+        "reduced_volume",
+        "young_modulus",
+        "wall_s",
+    ] {
+        number(&e, field);
+    }
+    assert_eq!(e["vertices"], 2562);
+    // The flat cap is the solid's own reference: no strain at all.
+    assert_eq!(number(&e, "strain"), 0.0, "{e}");
+    assert!(
+        (number(&e, "energy") - number(&e, "bending")).abs() < 1e-12,
+        "{e}"
+    );
+    // The flat cap bends much more than a sphere (the rim), but not absurdly.
+    assert!(
+        number(&e, "bending") > 1.0 && number(&e, "bending") < 10.0,
+        "{e}"
+    );
+    assert!(number(&e, "solid_area") > 0.0);
+
+    let p = &e["parameters"];
+    assert_eq!(number(p, "solid_fraction"), 0.15);
+    assert_eq!(number(p, "tbar"), 1e-2);
+    assert_eq!(number(p, "beta"), 1.0);
+    assert!((number(p, "poisson") - 1.0 / 3.0).abs() < 1e-15);
+    assert_eq!(number(p, "spontaneous_curvature"), 0.0);
+    // Y = B_s/(t̄R)² with R = sqrt(A/4π) from the reference areas.
+    let r = number(&e, "radius");
+    assert!(
+        (number(&e, "young_modulus") * (1e-2 * r).powi(2) - 1.0).abs() < 1e-12,
+        "{e}"
+    );
+}
+
+#[test]
+fn energy_of_a_fluid_sphere_is_one() {
+    let e = json(&["energy", "--mesh", "meshes/icosphere-4.off", "--json"]);
+    assert!((number(&e, "energy") - 1.0).abs() < 2e-3, "{e}");
+    assert_eq!(number(&e, "strain"), 0.0);
+    assert_eq!(number(&e, "solid_area"), 0.0);
+    assert!((number(&e, "reduced_volume") - 1.0).abs() < 1e-4, "{e}");
+    assert!(e["parameters"]["solid_fraction"].is_null(), "{e}");
+}
+
+#[test]
+fn energy_passes_the_physics_flags_through() {
+    let e = json(&[
+        "energy",
+        "--mesh",
+        "meshes/icosphere-3.off",
+        "--solid-fraction",
+        "0.1",
+        "--tbar",
+        "0.5",
+        "--beta",
+        "5",
+        "--nu",
+        "0.25",
+        "--spontaneous-curvature",
+        "-2",
+        "--quadrature-degree",
+        "4",
+        "--json",
+    ]);
+    let p = &e["parameters"];
+    assert_eq!(number(p, "tbar"), 0.5);
+    assert_eq!(number(p, "beta"), 5.0);
+    assert_eq!(number(p, "poisson"), 0.25);
+    assert_eq!(number(p, "spontaneous_curvature"), -2.0);
+    assert_eq!(p["quadrature_degree"], 4);
+}
+
+// ------------------------------------------------------------------ errors
+
+#[test]
+fn missing_and_garbage_mesh_files_are_reported() {
+    let missing = scratch("missing.off");
+    fails_with(
+        &["geometry", "--mesh", arg(&missing)],
+        &[arg(&missing), "cannot read"],
+    );
+    fails_with(
+        &["energy", "--mesh", arg(&missing)],
+        &[arg(&missing), "cannot read"],
+    );
+
+    let garbage = scratch("garbage.off");
+    std::fs::write(&garbage, "this is not a mesh\n1 2 3\n").unwrap();
+    fails_with(
+        &["geometry", "--mesh", arg(&garbage)],
+        &[arg(&garbage), "OFF"],
+    );
+    fails_with(
+        &["energy", "--mesh", arg(&garbage)],
+        &[arg(&garbage), "OFF"],
+    );
+    let _ = std::fs::remove_file(&garbage);
+}
+
+#[test]
+fn an_open_mesh_is_rejected() {
+    // A tetrahedron with one face removed.
+    let path = scratch("open-tetrahedron.off");
+    std::fs::write(
+        &path,
+        "OFF\n4 3 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n",
+    )
+    .unwrap();
+    fails_with(&["geometry", "--mesh", arg(&path)], &["not closed"]);
+    fails_with(&["energy", "--mesh", arg(&path)], &["not closed"]);
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn parameters_out_of_range_name_the_field_and_the_range() {
+    let mesh = ["--mesh", "meshes/icosphere-3.off"];
+    fails_with(
+        &[&["geometry"], &mesh[..], &["--solid-fraction", "0.7"]].concat(),
+        &["solid_fraction = 0.7 is outside the allowed range (0, 0.5)"],
+    );
+    fails_with(
+        &[&["energy"], &mesh[..], &["--solid-fraction", "0.7"]].concat(),
+        &["solid_fraction = 0.7 is outside the allowed range (0, 0.5)"],
+    );
+    fails_with(
+        &[
+            &["energy"],
+            &mesh[..],
+            &["--solid-fraction", "0.15", "--tbar", "-1"],
+        ]
+        .concat(),
+        &["tbar = -1", "(0, 10]"],
+    );
+    fails_with(
+        &[
+            &["energy"],
+            &mesh[..],
+            &["--solid-fraction", "0.15", "--nu", "1"],
+        ]
+        .concat(),
+        &["poisson = 1", "(-1, 1)"],
+    );
+    fails_with(
+        &[&["geometry"], &mesh[..], &["--quadrature-degree", "3"]].concat(),
+        &["quadrature degree 3"],
+    );
+}
+
+#[test]
+fn solid_parameters_need_a_solid_fraction() {
+    // A pure fluid has no t̄: silently ignoring it would hide a forgotten flag.
+    let out = vesicle(&[
+        "energy",
+        "--mesh",
+        "meshes/icosphere-3.off",
+        "--tbar",
+        "1e-2",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("--solid-fraction"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn a_solid_fraction_needs_a_unit_sphere_mesh() {
+    let path = scratch("cap-twice.off");
+    json(&[
+        "mesh",
+        "icosphere",
+        "--level",
+        "3",
+        "--solid-fraction",
+        "0.15",
+        "-o",
+        arg(&path),
+        "--json",
+    ]);
+    // The flat-cap shape is no longer a unit sphere: a second cap is refused.
+    fails_with(
+        &["geometry", "--mesh", arg(&path), "--solid-fraction", "0.15"],
+        &["unit sphere"],
+    );
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn derivative_check_of_the_assembled_terms() {
+    // Pure fluid: every term has a non-zero value and gradient, so both checks are
+    // meaningful. Exact derivatives give 1e-8 to a few 1e-6 against central differences
+    // (the bending gradient nearly vanishes on a sphere), a wrong one O(1).
+    let e = json(&[
+        "energy",
+        "--mesh",
+        "meshes/icosphere-3.off",
+        "--check-derivatives",
+        "--json",
+    ]);
+    assert!(number(&e, "gradient_rel_error") < 1e-4, "{e}");
+    assert!(number(&e, "hessian_rel_error") < 1e-4, "{e}");
+    let names: Vec<&str> = e["per_term"]
+        .as_array()
+        .expect("per_term is a list")
+        .iter()
+        .map(|t| t["name"].as_str().expect("a term has a name"))
+        .collect();
+    assert_eq!(names, ["bending", "fluid_area", "volume"]);
+
+    // With a solid, at the flat cap: the strain term sits at its minimum (zero value
+    // and gradient), where a relative gradient error is not defined; its Hessian is.
+    let e = json(&[
+        "energy",
+        "--mesh",
+        "meshes/icosphere-3.off",
+        "--solid-fraction",
+        "0.15",
+        "--check-derivatives",
+        "--json",
+    ]);
+    assert!(number(&e, "hessian_rel_error") < 1e-4, "{e}");
+    for term in e["per_term"].as_array().expect("per_term is a list") {
+        if term["name"] != "strain" {
+            assert!(number(term, "gradient_rel_error") < 1e-4, "{term}");
+        }
+    }
+    assert!(e["per_term"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|t| t["name"] == "strain"));
+}
