@@ -29,6 +29,12 @@ pub enum Error {
     },
     #[error("{path} exists; refusing to overwrite it without --force")]
     WouldOverwrite { path: String },
+    #[error(
+        "{path}: cannot tell which mesh format to write: the file name must end in .off or .ply"
+    )]
+    OutputFormat { path: String },
+    #[error("cannot encode the JSON summary: {0}")]
+    Json(#[from] serde_json::Error),
     #[error("{path}: {source}")]
     Io {
         path: String,
