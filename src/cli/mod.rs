@@ -20,9 +20,10 @@ use report::Report;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use vesicle::error::{check_open_range, Result};
-use vesicle::mesh::{flat_cap, read_mesh, SolidDomain, TriMesh};
+use vesicle::error::Result;
+use vesicle::mesh::{read_mesh, SolidDomain, TriMesh};
 use vesicle::model::Parameters;
+use vesicle::model::{check_solid_fraction, flat_cap_start};
 use vesicle::subdivision::TriangleRule;
 
 /// Exit code of every failure: clap uses 2 for usage errors, and a wrong value is one.
@@ -91,7 +92,7 @@ impl MeshInput {
 /// The solid domain, if any.
 #[derive(Args, Debug)]
 pub struct SolidInput {
-    /// Solid area fraction Φ = A_s0/A in (0, 0.5): a solid cap around +z, in the
+    /// Solid area fraction Φ = A_s0/A in (0, 1/3): a solid cap around +z, in the
     /// flat-cap initial shape (the mesh must then be a unit-sphere control mesh).
     /// Without it the vesicle is a pure fluid.
     #[arg(long, value_name = "PHI", allow_negative_numbers = true)]
@@ -101,9 +102,7 @@ pub struct SolidInput {
 impl SolidInput {
     /// The solid fraction, checked against its range.
     pub fn validated(&self) -> Result<Option<f64>> {
-        self.solid_fraction
-            .map(|phi| check_open_range("solid_fraction", phi, 0.0, 0.5, "(0, 0.5)"))
-            .transpose()
+        self.solid_fraction.map(check_solid_fraction).transpose()
     }
 }
 
@@ -173,7 +172,7 @@ pub fn initial_shape(
 ) -> Result<(TriMesh, Option<SolidDomain>)> {
     Ok(match solid_fraction {
         Some(phi) => {
-            let (shape, domain) = flat_cap(mesh, phi)?;
+            let (shape, domain) = flat_cap_start(mesh, phi)?;
             (shape, Some(domain))
         }
         None => (mesh.clone(), None),

@@ -2,14 +2,16 @@
 //!
 //! For every term F_t of a [`Vesicle`] and random directions d (entries uniform in
 //! [−1, 1], scaled by the vesicle radius R), with step h = 1e-5:
-//! - gradient: `∇F_t·d` against `(F_t(x + hd) − F_t(x − hd)) / 2h`;
+//! - gradient: `∇F_t·d` against the Richardson extrapolation of central differences
+//!   at steps h and h/2 (error O(h⁴));
 //! - Hessian: `∇²F_t d` against `(∇F_t(x + hd) − ∇F_t(x − hd)) / 2h`, compared as
 //!   vectors in the Euclidean norm.
 //! Central differences have truncation error O(h²) ≈ 1e-10 relative here and
 //! round-off ≈ ε/h ≈ 1e-11, so exact derivatives give errors near 1e-9 and a wrong
 //! term shows up many orders above. Relative errors are |a − b| / max(|a|, |b|, floor),
-//! the floor (1e-8 of the term's own scale) keeping a term that vanishes at x (the
-//! strain energy at its reference) from dividing round-off by zero.
+//! the floor (1e-8 of the term's own first- or second-order change over the step)
+//! keeping a term that vanishes at x (the strain energy at its reference) from
+//! dividing round-off by zero.
 
 use super::Vesicle;
 use crate::assembly::HessianPattern;
@@ -94,18 +96,28 @@ pub fn check_derivatives(
         };
         vesicle.assemble(&shifted(h), &zeros, Order::Gradient, &mut ws);
         let (fp, gp) = (ws.values.clone(), ws.gradients.clone());
+        // Values at ±h/2 for a Richardson-extrapolated first derivative (O(h⁴)), so
+        // that a term whose gradient vanishes at x (the strain energy at its reference)
+        // is still checked far below its truncation error.
+        vesicle.assemble(&shifted(0.5 * h), &zeros, Order::Value, &mut ws);
+        let fp2 = ws.values.clone();
+        vesicle.assemble(&shifted(-0.5 * h), &zeros, Order::Value, &mut ws);
+        let fm2 = ws.values.clone();
         vesicle.assemble(&shifted(-h), &zeros, Order::Gradient, &mut ws);
         let (fm, gm) = (&ws.values, &ws.gradients);
         let d_norm = d.iter().map(|v| v * v).sum::<f64>().sqrt();
         for t in 0..nt {
+            symmetric_upper_matvec(pattern, &hessians[t], &d, &mut hd);
+            let hd_norm = hd.iter().map(|v| v * v).sum::<f64>().sqrt();
             let g = &gradients[t];
             let g_norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
             let analytic: f64 = g.iter().zip(&d).map(|(a, b)| a * b).sum();
-            let fd = (fp[t] - fm[t]) / (2.0 * h);
-            let floor = 1e-8 * (g_norm * d_norm + values[t].abs());
+            let fd = (4.0 * (fp2[t] - fm2[t]) / h - (fp[t] - fm[t]) / (2.0 * h)) / 3.0;
+            // The change of F over the step is at least first order in ∇F·d or, where
+            // ∇F vanishes (strain at its reference), second order in dᵀHd.
+            let floor = 1e-8 * (g_norm * d_norm + h * hd_norm * d_norm);
             worst[t].0 = worst[t].0.max(rel(analytic, fd, floor));
 
-            symmetric_upper_matvec(pattern, &hessians[t], &d, &mut hd);
             let mut diff2 = 0.0;
             let mut fd2 = 0.0;
             for k in 0..n {
@@ -113,7 +125,6 @@ pub fn check_derivatives(
                 diff2 += (hd[k] - fdk).powi(2);
                 fd2 += fdk * fdk;
             }
-            let hd_norm = hd.iter().map(|v| v * v).sum::<f64>().sqrt();
             let floor = 1e-8 * (hd_norm + g_norm / scale);
             let e = diff2.sqrt() / hd_norm.max(fd2.sqrt()).max(floor).max(f64::MIN_POSITIVE);
             worst[t].1 = worst[t].1.max(e);

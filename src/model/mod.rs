@@ -29,7 +29,7 @@ use std::sync::Arc;
 pub mod check;
 pub mod vesicle;
 
-pub use vesicle::{Energies, Parameters, TermIndex, Vesicle};
+pub use vesicle::{check_solid_fraction, flat_cap_start, Energies, Parameters, TermIndex, Vesicle};
 
 /// The solid domain on the discretized surface: which elements are solid and the
 /// reference metric at each of their quadrature points.

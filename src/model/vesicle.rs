@@ -8,6 +8,11 @@
 //!   solid's reference area `A_s0` is measured on its flat reference and the fluid
 //!   area target is set to `A_f0 = A_s0 (1 − Φ)/Φ`, so that Φ = A_s0/(A_f0 + A_s0)
 //!   holds exactly rather than approximately as the labelled faces would give.
+//!   Flattening a spherical cap of area fraction Φ' leaves a disc of area
+//!   4πΦ'(1 − Φ') beside a fluid of area 4π(1 − Φ'): their ratio is Φ'/(1 + Φ'). The
+//!   cap is therefore cut with Φ' = Φ/(1 − Φ), which makes the initial shape satisfy
+//!   the area constraint up to the rim's discretization (with Φ' = Φ it would be
+//!   18% off at Φ = 0.15, too far for a Newton start). Hence Φ < 1/3.
 //!
 //! Moduli: `B_f = 1`, `B_s = β`, `Y = B_s/(t̄ R)²` with `R = sqrt((A_f0 + A_s0)/4π)`,
 //! spontaneous curvature `c0 = c̄0 / R` (on fluid and solid alike).
@@ -17,16 +22,28 @@ use crate::assembly::{Assembler, Assembly, Integrand};
 use crate::energy::{Helfrich, Order, SvkMaterial};
 use crate::error::{check_open_range, Error, Result};
 use crate::geometry::SurfaceIntegrals;
-use crate::mesh::{flat_cap, TriMesh};
+use crate::mesh::{flat_cap, SolidDomain, TriMesh};
 use crate::subdivision::{LoopSurface, TriangleRule};
 use nalgebra::Vector3;
 use std::sync::Arc;
+
+/// Checks Φ against its range (0, 1/3) (see the module doc for the upper bound).
+pub fn check_solid_fraction(phi: f64) -> Result<f64> {
+    check_open_range("solid_fraction", phi, 0.0, 1.0 / 3.0, "(0, 1/3)")
+}
+
+/// The flat-cap initial shape and solid domain for a solid fraction Φ on a control
+/// mesh of the unit sphere: the cap is cut at Φ' = Φ/(1 − Φ) (module doc).
+pub fn flat_cap_start(sphere: &TriMesh, phi: f64) -> Result<(TriMesh, SolidDomain)> {
+    let phi = check_solid_fraction(phi)?;
+    Ok(flat_cap(sphere, phi / (1.0 - phi))?)
+}
 
 /// Physical and numerical parameters of a vesicle, in the reduced groups.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Parameters {
-    /// Φ = A_s0 / A, in (0, 0.5); `None` for a pure-fluid vesicle.
+    /// Φ = A_s0 / A, in (0, 1/3); `None` for a pure-fluid vesicle.
     pub solid_fraction: Option<f64>,
     /// t̄ = sqrt(B_s/Y)/R, in (0, 10].
     pub tbar: f64,
@@ -58,7 +75,7 @@ impl Parameters {
     /// Checks every field's range, naming the first one outside it.
     pub fn validate(&self) -> Result<()> {
         if let Some(phi) = self.solid_fraction {
-            check_open_range("solid_fraction", phi, 0.0, 0.5, "(0, 0.5)")?;
+            check_solid_fraction(phi)?;
             check_open_range("tbar", self.tbar, 0.0, 10.0 + f64::EPSILON, "(0, 10]")?;
             check_open_range("beta", self.beta, 0.0, 1e4, "(0, 1e4)")?;
             check_open_range("poisson", self.poisson, -1.0, 1.0, "(-1, 1)")?;
@@ -119,7 +136,7 @@ impl Vesicle {
         let rule = TriangleRule::dunavant(parameters.quadrature_degree)?;
         let (mesh, domain) = match parameters.solid_fraction {
             Some(phi) => {
-                let (shape, domain) = flat_cap(sphere, phi)?;
+                let (shape, domain) = flat_cap_start(sphere, phi)?;
                 (shape, Some(domain))
             }
             None => (sphere.clone(), None),

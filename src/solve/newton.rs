@@ -46,7 +46,7 @@
 //! S also removes the six rigid-body modes (a rigid motion has a tangential part at
 //! some vertex), so no vertex is pinned and nothing is biased by pinning.
 //!
-//! Globalization: backtracking on the residual norm with at most `max_step`
+//! Globalization: backtracking (Armijo) on the squared residual norm with at most `max_step`
 //! displacement per iteration (relative to R), rejecting trial states whose surface
 //! degenerates (non-finite energy). Convergence: the relative residual of the
 //! stabilized system ρ = max(‖r + ∇S‖/(‖∇E‖ + |γ|‖∇A_f‖ + |P|‖∇V‖),
@@ -179,6 +179,23 @@ pub enum SolveError {
     DegenerateStart,
     #[error("the constraint gradients are linearly dependent (singular Schur complement) at iteration {iteration}")]
     SingularConstraints { iteration: usize },
+}
+
+/// Unscaled residual parts for the line search, whose merit
+/// φ = (‖r + ∇S‖/s₀)² + (ΔA/A0)² + (ΔV/V0)² keeps the force scale s₀ of the iterate
+/// that computed the step (a scale that moved with the trial would make φ non-smooth).
+#[derive(Clone, Copy, Debug)]
+struct Merit {
+    force: f64,
+    scale: f64,
+    area: f64,
+    volume: f64,
+}
+
+impl Merit {
+    fn value(&self, scale: f64) -> f64 {
+        (self.force / scale).powi(2) + self.area.powi(2) + self.volume.powi(2)
+    }
 }
 
 /// The tangential stabilization S of the module doc, fixed during one anchored solve.
@@ -346,7 +363,7 @@ impl<'a> NewtonSolver<'a> {
         targets: &Targets,
         stab: &Stabilization,
         fill: bool,
-    ) -> Iteration {
+    ) -> (Iteration, Merit) {
         let ws = if use_trial { &self.trial } else { &self.ws };
         let i = self.vesicle.index;
         let (ga, gv) = (&ws.gradients[i.fluid_area], &ws.gradients[i.volume]);
@@ -383,7 +400,13 @@ impl<'a> NewtonSolver<'a> {
         let e = self.vesicle.energies_from(ws);
         let area = (e.fluid_area - targets.fluid_area).abs() / targets.fluid_area;
         let volume = (e.volume - targets.volume).abs() / targets.volume;
-        Iteration {
+        let merit = Merit {
+            force: total2.sqrt(),
+            scale,
+            area,
+            volume,
+        };
+        let record = Iteration {
             residual: (total2.sqrt() / scale).max(area).max(volume),
             force_residual: phys2.sqrt() / scale,
             normal_residual: normal2.sqrt() / scale,
@@ -393,7 +416,8 @@ impl<'a> NewtonSolver<'a> {
             step_length: 0.0,
             tangential_stiffness: stab.theta,
             hessian_negative: 0,
-        }
+        };
+        (record, merit)
     }
 
     /// Equilibrium from `start` with the given targets: anchored Newton solves with
@@ -467,7 +491,7 @@ impl<'a> NewtonSolver<'a> {
                 weight: std::mem::take(&mut stab_ref.weight),
                 theta,
             };
-            let mut record = self.residual(false, &state, &targets, &stab_now, true);
+            let (mut record, merit) = self.residual(false, &state, &targets, &stab_now, true);
             if !record.residual.is_finite() {
                 return Err(SolveError::DegenerateStart);
             }
@@ -549,10 +573,10 @@ impl<'a> NewtonSolver<'a> {
                     .assemble(&trial.x, &self.zeros, Order::Gradient, &mut self.trial);
                 timings.assembly_s += t.elapsed().as_secs_f64();
                 if self.trial.values.iter().all(|v| v.is_finite()) {
-                    let r = self.residual(true, &trial, &targets, &stab_now, false);
-                    if r.residual.is_finite()
-                        && r.residual <= (1.0 - 1e-4 * alpha) * record.residual
-                    {
+                    let (_, m) = self.residual(true, &trial, &targets, &stab_now, false);
+                    let phi = m.value(merit.scale);
+                    // Armijo on φ: the Newton step predicts φ(α) ≈ (1 − α)² φ(0).
+                    if phi.is_finite() && phi <= (1.0 - 2e-4 * alpha) * merit.value(merit.scale) {
                         accepted = Some(trial);
                         break;
                     }
