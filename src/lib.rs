@@ -17,3 +17,4 @@ pub mod geometry;
 pub mod mesh;
 pub mod model;
 pub mod subdivision;
+pub mod validation;
