@@ -20,3 +20,4 @@ pub mod random;
 pub mod report;
 pub mod solve;
 pub mod subdivision;
+pub mod validation;
