@@ -27,6 +27,8 @@ pub enum Error {
         value: String,
         allowed: &'static str,
     },
+    #[error("{failed} validation studies failed their tolerances (see the written results)")]
+    ValidationFailed { failed: usize },
     #[error("{path} exists; refusing to overwrite it without --force")]
     WouldOverwrite { path: String },
     #[error(

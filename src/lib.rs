@@ -14,6 +14,7 @@ pub mod assembly;
 pub mod energy;
 pub mod error;
 pub mod geometry;
+pub mod io;
 pub mod mesh;
 pub mod model;
 pub mod random;

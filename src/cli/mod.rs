@@ -14,6 +14,7 @@ mod energy;
 mod geometry;
 mod mesh;
 mod report;
+mod validate;
 
 use clap::{Args, Parser, Subcommand};
 use report::Report;
@@ -52,6 +53,8 @@ enum Command {
     Geometry(geometry::GeometryArgs),
     /// Energies (reduced by 8πB_f) of a vesicle at the shape of a control mesh.
     Energy(energy::EnergyArgs),
+    /// Run the validation studies and write validation/RESULTS.md.
+    Validate(validate::ValidateArgs),
 }
 
 /// Runs the command line of this process and returns its exit code.
@@ -62,6 +65,7 @@ pub fn run() -> ExitCode {
         Command::Mesh(command) => mesh::run(command),
         Command::Geometry(args) => geometry::run(args),
         Command::Energy(args) => energy::run(args),
+        Command::Validate(args) => validate::run(args),
     };
     match report.and_then(|r| r.print(cli.json)) {
         Ok(()) => ExitCode::SUCCESS,

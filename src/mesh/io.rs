@@ -18,7 +18,6 @@
 use super::{MeshError, TriMesh};
 use nalgebra::Vector3;
 use std::fmt::{self, Write as _};
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Mesh file formats.
@@ -256,30 +255,10 @@ impl fmt::Display for RoundTrip {
 }
 
 fn write_atomically(path: &Path, contents: &[u8]) -> Result<(), MeshIoError> {
-    let write_error = |source| MeshIoError::Write {
+    crate::io::write_atomically(path, contents).map_err(|source| MeshIoError::Write {
         path: path.to_path_buf(),
         source,
-    };
-    let name = path.file_name().ok_or_else(|| {
-        write_error(std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            "the path names no file",
-        ))
-    })?;
-    let mut temp_name = std::ffi::OsString::from(".");
-    temp_name.push(name);
-    temp_name.push(format!(".tmp{}", std::process::id()));
-    let temp = path.with_file_name(temp_name);
-    let result = std::fs::File::create(&temp)
-        .and_then(|mut file| {
-            file.write_all(contents)?;
-            file.sync_all()
-        })
-        .and_then(|()| std::fs::rename(&temp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
-    }
-    result.map_err(write_error)
+    })
 }
 
 /// The non-blank lines of a file, split into tokens, with `#` comments removed.

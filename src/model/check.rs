@@ -6,12 +6,11 @@
 //!   at steps h and h/2 (error O(h⁴));
 //! - Hessian: `∇²F_t d` against `(∇F_t(x + hd) − ∇F_t(x − hd)) / 2h`, compared as
 //!   vectors in the Euclidean norm.
-//! Central differences have truncation error O(h²) ≈ 1e-10 relative here and
-//! round-off ≈ ε/h ≈ 1e-11, so exact derivatives give errors near 1e-9 and a wrong
-//! term shows up many orders above. Relative errors are |a − b| / max(|a|, |b|, floor),
-//! the floor (1e-8 of the term's own first- or second-order change over the step)
-//! keeping a term that vanishes at x (the strain energy at its reference) from
-//! dividing round-off by zero.
+//! Central differences have truncation error O(h²) ≈ 1e-10 relative here (O(h⁴)
+//! after extrapolation) and round-off ≈ ε/h ≈ 1e-11, so exact derivatives give
+//! errors near 1e-9 and a wrong term shows up many orders above. The gradient error is
+//! |∇F·d − fd| / (‖∇F‖‖d‖ + h‖∇²F d‖‖d‖); the Hessian error is
+//! ‖∇²F d − fd‖ / max(‖∇²F d‖, ‖fd‖) with a floor of 1e-8 of the term's scale.
 
 use super::Vesicle;
 use crate::assembly::HessianPattern;
@@ -48,10 +47,6 @@ pub fn symmetric_upper_matvec(pattern: &HessianPattern, values: &[f64], d: &[f64
             }
         }
     }
-}
-
-fn rel(a: f64, b: f64, floor: f64) -> f64 {
-    (a - b).abs() / a.abs().max(b.abs()).max(floor).max(f64::MIN_POSITIVE)
 }
 
 /// Compares every term's gradient and Hessian with central differences along
@@ -113,10 +108,14 @@ pub fn check_derivatives(
             let g_norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
             let analytic: f64 = g.iter().zip(&d).map(|(a, b)| a * b).sum();
             let fd = (4.0 * (fp2[t] - fm2[t]) / h - (fp[t] - fm[t]) / (2.0 * h)) / 3.0;
-            // The change of F over the step is at least first order in ∇F·d or, where
-            // ∇F vanishes (strain at its reference), second order in dᵀHd.
-            let floor = 1e-8 * (g_norm * d_norm + h * hd_norm * d_norm);
-            worst[t].0 = worst[t].0.max(rel(analytic, fd, floor));
+            // Relative to the natural scale ‖∇F‖‖d‖ of a directional derivative (a random
+            // d is nearly orthogonal to ∇F in 3n dimensions, so |∇F·d| alone would
+            // measure round-off), or, where ∇F vanishes (strain at its reference), to
+            // the gradient's change h‖Hd‖ over the step.
+            let scale_g = g_norm * d_norm + h * hd_norm * d_norm;
+            worst[t].0 = worst[t]
+                .0
+                .max((analytic - fd).abs() / scale_g.max(f64::MIN_POSITIVE));
 
             let mut diff2 = 0.0;
             let mut fd2 = 0.0;

@@ -1,6 +1,8 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
+pub mod reference;
+
 use vesicle::mesh::TriMesh;
 use vesicle::subdivision::{LoopSurface, TriangleRule};
 
