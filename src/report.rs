@@ -26,8 +26,8 @@ pub struct Section {
 pub fn sphere_geometry(levels: std::ops::RangeInclusive<u32>) -> Result<Section> {
     let t0 = Instant::now();
     let mut md = String::new();
-    writeln!(md, "| level | vertices | ∫K dA/4π − 1 | ∫(2H)² dA/16π − 1 | order | v̄ − 1 | tables (s) | integrals (s) |").ok();
-    writeln!(md, "|---|---|---|---|---|---|---|---|").ok();
+    writeln!(md, "| level | vertices | ∫K dA/4π − 1 | ∫(2H)² dA/16π − 1 | order | A/4π − 1 | 3V/4π − 1 | v̄ − 1 | tables (s) | integrals (s) |").ok();
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|").ok();
     let mut passed = true;
     let mut prev: Option<f64> = None;
     for level in levels {
@@ -47,8 +47,10 @@ pub fn sphere_geometry(levels: std::ops::RangeInclusive<u32>) -> Result<Section>
         }
         writeln!(
             md,
-            "| {level} | {} | {gb:+.2e} | {bend:.3e} | {order} | {:+.2e} | {t_tables:.3} | {t_int:.3} |",
+            "| {level} | {} | {gb:+.2e} | {bend:.3e} | {order} | {:+.2e} | {:+.2e} | {:+.2e} | {t_tables:.3} | {t_int:.3} |",
             mesh.n_vertices(),
+            i.area / (4.0 * std::f64::consts::PI) - 1.0,
+            3.0 * i.volume / (4.0 * std::f64::consts::PI) - 1.0,
             i.reduced_volume() - 1.0
         )
         .ok();

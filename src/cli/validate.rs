@@ -54,7 +54,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         Study {
             section: report::sphere_geometry(3..=top)?,
             title: "Loop limit surface of icospheres (vertices on the unit sphere)",
-            what: "Gauss–Bonnet ∫K dA/4π must be 1 to quadrature accuracy (|error| < 1e-6 from level 4 on); the bending integral ∫(2H)² dA/16π tends to 1 (the sphere's Willmore energy) at the observed order shown. The icosphere control net is not the best net for a sphere: its limit surface carries curvature ripples along the icosahedron's edges (spacing kinks of the midpoint refinement), which is why the order is about 1; a relaxed (equilibrium) net converges faster (see the solver results). Run times: building the basis tables and integrating, 2 threads.",
+            what: "Gauss–Bonnet ∫K dA/4π must be 1 to quadrature accuracy (|error| < 1e-6 from level 4 on); the bending integral ∫(2H)² dA/16π tends to 1 (the sphere's Willmore energy) at the observed order shown; area and volume of the limit surface tend to 4π and 4π/3 (the limit surface of a net on the unit sphere lies inside it, by O(h²)). The icosphere control net is not the best net for a sphere: its limit surface carries curvature ripples along the icosahedron's edges (spacing kinks of the midpoint refinement), which is why the order is about 1; a relaxed (equilibrium) net converges faster (see the solver results). Run times: building the basis tables and integrating, 2 threads.",
         },
         Study {
             section: report::quadrature_study()?,
