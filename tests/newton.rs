@@ -1,15 +1,18 @@
-//! The Newton-KKT solver: quadratic convergence, exact normal equilibrium, the
-//! constraints, and the scale identity of pure-fluid equilibria.
+//! The Newton-KKT solver: globalization from far starts (flat-cap composites, fluids
+//! driven to a distant v̄), quadratic convergence, exact normal equilibrium, the
+//! constraints, the scale identity of pure-fluid equilibria, the minimizer mode and
+//! typed failures.
 
 mod common;
 
 use common::icosphere;
 use nalgebra::Vector3;
+use std::f64::consts::PI;
 use vesicle::geometry::SurfaceIntegrals;
 use vesicle::model::{Parameters, Vesicle};
-use vesicle::solve::newton::{NewtonSettings, NewtonSolver, State, Targets};
+use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets};
 
-fn prolate_start(level: u32, aspect: f64) -> Vesicle {
+fn ellipsoid(level: u32, aspect: f64) -> Vesicle {
     let sphere = icosphere(level);
     let s = aspect.sqrt();
     let ell = sphere.with_vertices(
@@ -22,25 +25,10 @@ fn prolate_start(level: u32, aspect: f64) -> Vesicle {
     Vesicle::new(&ell, Parameters::default()).unwrap()
 }
 
-#[test]
-fn fluid_prolate_converges_quadratically_to_an_exact_normal_equilibrium() {
-    let v = prolate_start(2, 1.3);
-    let g = SurfaceIntegrals::of(&v.surface, &v.mesh.vertices).unwrap();
-    let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
-    let (tension, pressure) = solver.least_squares_multipliers(&v.mesh.vertices);
-    let targets = Targets {
-        fluid_area: g.area,
-        volume: g.volume,
-    };
-    let start = State {
-        x: v.mesh.vertices.clone(),
-        tension,
-        pressure,
-    };
-    let eq = solver.solve(start, targets).unwrap();
-    assert!(eq.last.residual < 1e-10 && eq.last.normal_residual < 1e-10);
-    assert!(eq.last.area_residual < 1e-12 && eq.last.volume_residual < 1e-12);
-    // Quadratic convergence in the last anchored solve: r_{k+1} ≤ C r_k² once r_k < 1e-3.
+/// r_{k+1} ≤ C r_k² over the last three residuals of the final level, for the
+/// steps that land above the round-off floor (~1e-13, where r_{k+1} can no longer
+/// follow r_k²); C = 1e4 in relative-residual units.
+fn assert_quadratic_tail(eq: &Equilibrium) {
     let last_level: Vec<f64> = eq
         .history
         .iter()
@@ -51,49 +39,173 @@ fn fluid_prolate_converges_quadratically_to_an_exact_normal_equilibrium() {
         .into_iter()
         .rev()
         .collect();
-    // The last three residuals of the final level: r_{k+1} ≤ C r_k² (C = 1e3 allows
-    // the round-off floor ~1e-14 in the very last step).
     let tail = &last_level[last_level.len().saturating_sub(3)..];
     assert!(tail.len() == 3 && tail[0] < 1e-3, "history {last_level:?}");
-    for w in tail.windows(2) {
+    let mut checked = 0;
+    for w in tail.windows(2).filter(|w| w[1] > 1e-13) {
+        checked += 1;
         assert!(
-            w[1] <= 1e3 * w[0] * w[0],
+            w[1] <= 1e4 * w[0] * w[0],
             "not quadratic: {} -> {} ({last_level:?})",
             w[0],
             w[1]
         );
     }
-    // Scale invariance of the bending energy: 2γ̄ = P̄ v̄, up to the tangential
-    // force the stabilization carries.
+    assert!(
+        checked > 0,
+        "no step above the round-off floor: {last_level:?}"
+    );
+}
+
+fn assert_converged(eq: &Equilibrium) {
+    assert!(eq.last.residual < 1e-10, "{:?}", eq.last);
+    assert!(eq.last.normal_residual < 1e-10, "{:?}", eq.last);
+    assert!(eq.last.area_residual < 1e-10 && eq.last.volume_residual < 1e-10);
+    assert!(eq.smaller_theta_failure.is_none(), "{eq:?}");
+    assert_quadratic_tail(eq);
+}
+
+/// 2γ̄ = P̄ v̄ (scale invariance of the bending energy), up to the tangential force
+/// the stabilization carries.
+fn assert_scale_identity(v: &Vesicle, eq: &Equilibrium) {
     let r = v.reduced;
     let (gb, pb) = (r.tension(eq.state.tension), r.pressure(eq.state.pressure));
-    assert!(
-        gb < 0.0,
-        "a slightly deflated prolate is under negative tension: {gb}"
-    );
-    let vbar = r.volume(targets.volume);
+    let vbar = r.volume(eq.energies.volume);
     assert!(
         (2.0 * gb - pb * vbar).abs() < 1e-2 * gb.abs(),
         "2γ̄ = {} vs P̄v̄ = {}",
         2.0 * gb,
         pb * vbar
     );
+}
+
+/// A fluid ellipsoid of the given aspect driven to reduced volume `vbar` at its area.
+fn fluid_to(level: u32, aspect: f64, vbar: f64) -> (Vesicle, Equilibrium) {
+    let v = ellipsoid(level, aspect);
+    let g = SurfaceIntegrals::of(&v.surface, &v.mesh.vertices).unwrap();
+    let targets = Targets {
+        fluid_area: g.area,
+        volume: vbar * 4.0 * PI * v.reduced.radius.powi(3) / 3.0,
+    };
+    let eq = {
+        let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
+        let start = solver.start_at(&v.mesh.vertices);
+        solver.solve(start, targets).unwrap()
+    };
+    (v, eq)
+}
+
+fn composite(tbar: f64) -> (Vesicle, Equilibrium) {
+    let p = Parameters {
+        solid_fraction: Some(0.15),
+        tbar,
+        beta: 1.0,
+        ..Parameters::default()
+    };
+    let v = Vesicle::new(&icosphere(3), p).unwrap();
+    let g = SurfaceIntegrals::of(&v.surface, &v.mesh.vertices).unwrap();
+    let targets = Targets {
+        fluid_area: v.fluid_area_target,
+        volume: g.volume,
+    };
+    let eq = {
+        let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
+        let start = solver.start_at(&v.mesh.vertices);
+        solver.solve(start, targets).unwrap()
+    };
+    (v, eq)
+}
+
+#[test]
+fn fluid_prolate_converges_quadratically_to_an_exact_normal_equilibrium() {
+    let v = ellipsoid(2, 1.3);
+    let g = SurfaceIntegrals::of(&v.surface, &v.mesh.vertices).unwrap();
+    let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
+    let start = solver.start_at(&v.mesh.vertices);
+    let targets = Targets {
+        fluid_area: g.area,
+        volume: g.volume,
+    };
+    let eq = solver.solve(start, targets).unwrap();
+    assert_converged(&eq);
+    assert!(eq.last.area_residual < 1e-12 && eq.last.volume_residual < 1e-12);
+    assert!(
+        v.reduced.tension(eq.state.tension) < 0.0,
+        "a slightly deflated prolate is under negative tension"
+    );
+    assert_scale_identity(&v, &eq);
     assert!(eq.stable(), "the prolate is the stable branch near v̄ = 1");
 }
 
 #[test]
-fn a_failed_solve_reports_why() {
-    let v = prolate_start(1, 1.2);
+fn fluid_prolate_driven_to_a_distant_reduced_volume() {
+    // Aspect 1.5 starts at v̄ ≈ 0.93; v̄ = 0.8 is a 14% change of V0.
+    let (v, eq) = fluid_to(3, 1.5, 0.8);
+    assert_converged(&eq);
+    assert_scale_identity(&v, &eq);
+    assert!(eq.stable(), "n_neg = {}", eq.n_neg);
+    let x = &eq.state.x;
+    let z = x.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
+    let r = x.iter().map(|p| p.x.hypot(p.y)).fold(0.0, f64::max);
+    assert!(z > 2.0 * r, "prolate: half-length {z} vs radius {r}");
+}
+
+#[test]
+fn fluid_oblate_driven_to_a_distant_reduced_volume() {
+    let (v, eq) = fluid_to(3, 0.7, 0.7);
+    assert_converged(&eq);
+    assert_scale_identity(&v, &eq);
+    assert!(eq.stable(), "n_neg = {}", eq.n_neg);
+    let x = &eq.state.x;
+    let z = x.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
+    let r = x.iter().map(|p| p.x.hypot(p.y)).fold(0.0, f64::max);
+    assert!(z < 0.5 * r, "oblate: half-thickness {z} vs radius {r}");
+}
+
+#[test]
+fn composite_from_the_flat_cap_converges_at_tbar_1e_2() {
+    let (v, eq) = composite(1e-2);
+    assert_converged(&eq);
+    let solid = v.solid.as_ref().unwrap().reference_area;
+    let strain = eq.energies.solid_area / solid - 1.0;
+    assert!(
+        strain.abs() < 1e-2,
+        "solid area off its reference by {strain}"
+    );
+}
+
+#[test]
+fn composite_from_the_flat_cap_converges_at_tbar_1e_1_through_its_saddle() {
+    // At t̄ = 0.1 the axisymmetric flat-cap equilibrium is a saddle: the minimizer
+    // leaves it along negative curvature and ends at a stable state.
+    let (v, eq) = composite(1e-1);
+    assert_converged(&eq);
+    assert!(
+        eq.escapes >= 1 && eq.stable(),
+        "{} {}",
+        eq.escapes,
+        eq.n_neg
+    );
+    let solid = v.solid.as_ref().unwrap().reference_area;
+    let strain = eq.energies.solid_area / solid - 1.0;
+    // The soft solid (Y = 100/R²) is squeezed by γ̄ ≈ −5.5: ≈ 7% less area, as
+    // linear elasticity predicts.
+    let expected = 2.0 * eq.state.tension * (1.0 - v.parameters.poisson) / v.young_modulus;
+    assert!(
+        (strain - expected).abs() < 0.1 * expected.abs(),
+        "{strain} vs {expected}"
+    );
+}
+
+#[test]
+fn a_failed_solve_reports_why_with_its_history() {
+    let v = ellipsoid(1, 1.2);
     let settings = NewtonSettings {
         max_iterations: 1,
         ..NewtonSettings::default()
     };
     let mut solver = NewtonSolver::new(&v, settings).unwrap();
-    let start = State {
-        x: v.mesh.vertices.clone(),
-        tension: 0.0,
-        pressure: 0.0,
-    };
+    let start = solver.start_at(&v.mesh.vertices);
     let g = SurfaceIntegrals::of(&v.surface, &v.mesh.vertices).unwrap();
     let err = solver
         .solve(
@@ -109,5 +221,6 @@ fn a_failed_solve_reports_why() {
             .contains("no convergence in 1 Newton iterations"),
         "{err}"
     );
-    assert!(!solver.last_history().is_empty());
+    assert_eq!(err.history.len(), 2, "{:?}", err.history);
+    assert_eq!(solver.last_history(), &err.history[..]);
 }

@@ -1,7 +1,10 @@
-//! Equilibria: sparse symmetric factorization with inertia ([`linear`]) and the
-//! Newton method on the constrained (KKT) system ([`newton`]).
+//! Equilibria: sparse symmetric factorization with inertia ([`linear`]), the
+//! globalized Newton method on the constrained (KKT) system ([`newton`]) and the
+//! homotopy on the constraint targets ([`drive`]).
 
+pub mod drive;
 pub mod linear;
 pub mod newton;
 
+pub use drive::Ramp;
 pub use linear::{FactorError, Inertia, SymmetricFactor};

@@ -11,15 +11,17 @@
 //! Each iteration solves the KKT system with λ = (γ, −P) and C = (∇A_f; ∇V):
 //!
 //! ```text
-//! [K  Cᵀ] [δX]   [−r]        K = ∇²E + γ ∇²A_f − P ∇²V (+ regularization)
-//! [C  0 ] [δλ] = [−c],       c = (A_f − A_f0, V − V0)
+//! [K + δM  Cᵀ] [δX]   [−r]        K = ∇²E + γ ∇²A_f − P ∇²V + ∇²S
+//! [C       0 ] [δλ] = [−c],       c = (A_f − A_f0, V − V0)
 //! ```
 //!
-//! by one LDLᵀ factorization of K and three solves: y = −K⁻¹r, Z = K⁻¹Cᵀ,
+//! by one LDLᵀ factorization of K + δM and three solves: y = −K⁻¹r, Z = K⁻¹Cᵀ,
 //! S = C Z (2×2), δλ = S⁻¹(C y + c), δX = y − Z δλ (the Schur complement; the
 //! bordered matrix itself is never factored). The inertia of the Hessian reduced to
 //! the constraint manifold follows from Haynsworth's formula for the KKT matrix:
 //! `n_neg = n_neg(K) + n_neg(−S) − 2 = n_neg(K) + n_pos(S) − 2`.
+//!
+//! # Tangential stabilization
 //!
 //! The fluid has no in-plane stiffness: tangential motions of its control points are
 //! zero modes of the continuum and near-zero modes, of either sign, of the discrete
@@ -46,16 +48,76 @@
 //! S also removes the six rigid-body modes (a rigid motion has a tangential part at
 //! some vertex), so no vertex is pinned and nothing is biased by pinning.
 //!
-//! Globalization: backtracking (Armijo) on the squared residual norm with at most `max_step`
-//! displacement per iteration (relative to R), rejecting trial states whose surface
-//! degenerates (non-finite energy). Convergence: the relative residual of the
-//! stabilized system ρ = max(‖r + ∇S‖/(‖∇E‖ + |γ|‖∇A_f‖ + |P|‖∇V‖),
-//! |A_f − A_f0|/A_f0, |V − V0|/V0) below `tolerance`.
+//! # Globalization ([`Mode::Minimize`], the default)
+//!
+//! The flat-cap start of a composite vesicle has a crease at the rim (bending forces
+//! of the order of the whole residual) and a stiff solid (Y = β/(t̄R)², 1e4 at
+//! t̄ = 1e-2): the full Newton step leaves the region where the quadratic model
+//! holds, and with the old merit, the squared residual norm, the line search
+//! stagnated at α ≈ 1e-2..1e-3 with the relative residual at 0.7 (the residual of a
+//! non-convex problem has valleys that are not equilibria, and a Newton direction
+//! built on an indefinite K need not decrease it). Equilibria we want are constrained
+//! *minima* of E + S, so the iteration is globalized on the energy:
+//!
+//! 1. *Inertia control.* The unshifted K is factored first; its inertia gives the
+//!    state's stability `n_neg` (the value reported at convergence). If the reduced
+//!    Hessian is not positive definite (`n_neg > 0`, or a zero pivot), the step is
+//!    computed with K + δM, M the lumped-area mass (m_i/m̄ on each vertex's 3×3
+//!    diagonal block) and δ (relative to d̄) raised tenfold from `min_shift` — or from
+//!    a quarter of the previous iteration's δ — until `n_neg(K + δM) + n_pos(S) − 2 =
+//!    0` (the inertia-controlling strategy of IPOPT, equivalently a Levenberg–
+//!    Marquardt trust region in the M-norm: a large δ gives a short gradient-like
+//!    step). The step is then a descent direction on the constraint manifold even
+//!    from an unstable state, so the iteration descends along negative curvature
+//!    towards a stable state instead of being attracted by a saddle.
+//! 2. *Augmented-Lagrangian merit* with the updated multipliers λ⁺ = λ + δλ:
+//!    `φ(X) = E + S + γ⁺ c_A − P⁺ c_V + (ρ/2)(ĉ_A² + ĉ_V²)`, ĉ = c/target. From the
+//!    KKT rows, `φ'(0) = −δXᵀ(K + δM)δX − ρ(ĉ_A² + ĉ_V²)` with
+//!    `δXᵀ(K + δM)δX = δX·(−r) + c·δλ`; ρ (never decreased within a solve) is raised
+//!    to `−2 δXᵀ(K + δM)δX / |ĉ|²` when that curvature is negative (possible off the
+//!    manifold), so φ'(0) < 0 always. Backtracking (halving from the `max_step`
+//!    cap, Armijo constant 1e-4) accepts the first trial that decreases φ enough.
+//!    Near the solution the decrease of φ (∝ r²) drowns in the round-off of E, so a
+//!    trial is also accepted when no shift was needed (the reduced Hessian is positive
+//!    definite, the unmodified Newton step) and it decreases the residual merit
+//!    `(‖r + ∇S‖/s₀)² + ĉ_A² + ĉ_V²` (s₀ the force scale below, fixed at the iterate).
+//!    Full steps are then taken and convergence is quadratic.
+//! 3. *Saddle escape.* Newton can still land on a saddle (zero gradient, `n_neg > 0`).
+//!    Then the direction of most negative curvature on the constraint manifold is
+//!    estimated by inverse iteration with K + δM (δ from step 1, so the iterates
+//!    converge to the lowest mode of the pencil (K, M)), projected on C v = 0 by the
+//!    same Schur complement; if its Rayleigh quotient vᵀKv is negative the state is
+//!    moved along ±v (the sign and length, from 0.02 R of largest displacement
+//!    down by halving, that decrease the Lagrangian) and Newton resumes; at most
+//!    `max_escapes` times per anchored solve. A saddle left after that is returned as
+//!    a converged equilibrium with its `n_neg > 0`.
+//!
+//! Only the first stabilization level is globalized this way; the re-anchored levels
+//! start converged and only rebalance the fluid's tangential forces, by plain Newton
+//! (as in [`Mode::Stationary`]). Minimizing there would follow the negative modes
+//! that appear as θ drops (measured on the composite flat-cap equilibrium at
+//! Φ = 0.15, t̄ = 1e-2: a degenerate pair, hidden by the θ = 0.1 penalty, present
+//! from θ = 1e-2 down to 1e-4) into a descent longer than one anchored solve allows.
+//! The reported `n_neg` is that of the final level, so such a state is returned as
+//! the converged equilibrium it is, with `n_neg > 0`.
+//!
+//! [`Mode::Stationary`] keeps plain Newton on the residual merit (no shift, no
+//! escape): it converges to the nearest equilibrium of any stability, as needed to
+//! follow unstable branches by continuation.
+//!
+//! Large changes of the targets A_f0, V0 are driven by [`NewtonSolver::solve_to`]
+//! (see [`super::drive`]).
+//!
+//! Convergence: the relative residual of the stabilized system ρ_r = max(‖r + ∇S‖ /
+//! (‖∇E‖ + |γ|‖∇A_f‖ + |P|‖∇V‖), |A_f − A_f0|/A_f0, |V − V0|/V0) below `tolerance`.
+//! A solve that does not reach it returns a [`Failure`] (the typed reason and the
+//! whole residual history), never the last iterate.
 
 use super::linear::{FactorError, Inertia, SymmetricFactor};
 use crate::assembly::Assembly;
 use crate::energy::Order;
 use crate::model::{Energies, Vesicle};
+use crate::random::SplitMix;
 use nalgebra::Vector3;
 use std::time::Instant;
 
@@ -76,6 +138,15 @@ pub struct State {
     pub pressure: f64,
 }
 
+/// What the iteration looks for (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Mode {
+    /// A stable equilibrium: inertia control, energy merit, saddle escape.
+    Minimize,
+    /// The nearest equilibrium of any stability: plain Newton on the residual.
+    Stationary,
+}
+
 /// Tunables of the Newton iteration.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct NewtonSettings {
@@ -89,6 +160,16 @@ pub struct NewtonSettings {
     pub min_tangential_stiffness: f64,
     /// Largest control-point displacement of one iteration, relative to R.
     pub max_step: f64,
+    pub mode: Mode,
+    /// First inertia shift δ tried (relative to the mean diagonal d̄).
+    pub min_shift: f64,
+    /// Largest inertia shift before the solve gives up.
+    pub max_shift: f64,
+    /// Negative-curvature escapes from saddles allowed per anchored solve.
+    pub max_escapes: usize,
+    /// Relative residual below which a state with `n_neg > 0` is treated as a saddle
+    /// to escape from.
+    pub escape_residual: f64,
 }
 
 impl Default for NewtonSettings {
@@ -99,12 +180,17 @@ impl Default for NewtonSettings {
             tangential_stiffness: 1e-1,
             min_tangential_stiffness: 1e-4,
             max_step: 0.05,
+            mode: Mode::Minimize,
+            min_shift: 1e-8,
+            max_shift: 1e6,
+            max_escapes: 3,
+            escape_residual: 1e-6,
         }
     }
 }
 
 /// One Newton iteration, for the residual history.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Iteration {
     /// Relative residual ρ of the stabilized system at the start of the iteration.
     pub residual: f64,
@@ -116,12 +202,19 @@ pub struct Iteration {
     pub tangential_residual: f64,
     pub area_residual: f64,
     pub volume_residual: f64,
-    /// Accepted step length (1 = full Newton step; 0 on the last record).
+    /// Accepted step length (1 = full Newton step; 0 on the last record of a solve;
+    /// for an escape, the displacement along the negative-curvature mode relative to R).
     pub step_length: f64,
     /// θ of the stabilization.
     pub tangential_stiffness: f64,
-    /// Negative pivots of the factored (stabilized) Hessian.
+    /// Negative pivots of the factored (stabilized, unshifted) Hessian.
     pub hessian_negative: usize,
+    /// Negative eigenvalues of the unshifted Hessian reduced to the constraints.
+    pub reduced_negative: usize,
+    /// Inertia shift δ/d̄ used for the step (0: plain Newton).
+    pub shift: f64,
+    /// The step was a saddle escape along negative curvature.
+    pub escape: bool,
 }
 
 /// Wall time spent in each part of the solve.
@@ -141,12 +234,20 @@ pub struct Equilibrium {
     pub history: Vec<Iteration>,
     /// Final record (residual parts at the returned state).
     pub last: Iteration,
-    /// Negative eigenvalues of the stabilized Hessian reduced to the constraint manifold.
+    /// Negative eigenvalues of the stabilized Hessian (final level's θ) reduced to the
+    /// constraint manifold.
     pub n_neg: usize,
     /// S at the returned state (unreduced).
     pub stabilization_energy: f64,
-    /// Number of anchored solves (stabilization levels) used.
+    /// Number of anchored solves (stabilization levels) of the final solve.
     pub anchor_levels: usize,
+    /// Intermediate target steps of [`NewtonSolver::solve_to`] (0 for a direct solve).
+    pub ramp_steps: usize,
+    /// Saddle escapes taken (module doc).
+    pub escapes: usize,
+    /// Why a re-anchored solve at a smaller θ failed, if it did: the returned state is
+    /// then the converged equilibrium of the previous level (larger θ, as in `last`).
+    pub smaller_theta_failure: Option<SolveError>,
     pub timings: Timings,
 }
 
@@ -154,8 +255,9 @@ impl Equilibrium {
     pub fn stable(&self) -> bool {
         self.n_neg == 0
     }
+    /// Newton steps taken (records with a step).
     pub fn iterations(&self) -> usize {
-        self.history.len().saturating_sub(self.anchor_levels)
+        self.history.iter().filter(|h| h.step_length > 0.0).count()
     }
 }
 
@@ -167,7 +269,7 @@ pub enum SolveError {
         iteration: usize,
         source: FactorError,
     },
-    #[error("line search failed at Newton iteration {iteration} (relative residual {residual:e}): no step along the Newton direction reduces the residual")]
+    #[error("line search failed at Newton iteration {iteration} (relative residual {residual:e}): no step along the Newton direction decreases the merit")]
     LineSearch { iteration: usize, residual: f64 },
     #[error("no convergence in {iterations} Newton iterations (relative residual {residual:e}, tolerance {tolerance:e})")]
     MaxIterations {
@@ -175,26 +277,57 @@ pub enum SolveError {
         residual: f64,
         tolerance: f64,
     },
+    #[error("inertia control failed at Newton iteration {iteration} (relative residual {residual:e}): the Hessian shifted by {shift:e} d̄ M is still not positive definite on the constraint manifold")]
+    InertiaCorrection {
+        iteration: usize,
+        residual: f64,
+        shift: f64,
+    },
     #[error("the initial state is degenerate (non-finite energy or residual)")]
     DegenerateStart,
+    #[error("the surface degenerated (non-finite energy) at Newton iteration {iteration} (relative residual {residual:e})")]
+    Degenerate { iteration: usize, residual: f64 },
     #[error("the constraint gradients are linearly dependent (singular Schur complement) at iteration {iteration}")]
     SingularConstraints { iteration: usize },
 }
 
-/// Unscaled residual parts for the line search, whose merit
-/// φ = (‖r + ∇S‖/s₀)² + (ΔA/A0)² + (ΔV/V0)² keeps the force scale s₀ of the iterate
-/// that computed the step (a scale that moved with the trial would make φ non-smooth).
+/// A failed solve: the reason, where it happened, and the residual history up to it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{stage}: {error}")]
+pub struct Failure {
+    pub error: SolveError,
+    /// Which solve failed ("solve", or the ramp step of [`NewtonSolver::solve_to`]).
+    pub stage: String,
+    pub history: Vec<Iteration>,
+}
+
+/// Residual parts at one state, for the two merits of the module doc. The residual
+/// merit keeps the force scale s₀ of the iterate that computed the step (a scale
+/// that moved with the trial would make it non-smooth).
 #[derive(Clone, Copy, Debug)]
 struct Merit {
     force: f64,
     scale: f64,
+    /// (A_f − A_f0)/A_f0, signed.
     area: f64,
+    /// (V − V0)/V0, signed.
     volume: f64,
+    /// E + S.
+    energy: f64,
 }
 
 impl Merit {
-    fn value(&self, scale: f64) -> f64 {
+    fn residual(&self, scale: f64) -> f64 {
         (self.force / scale).powi(2) + self.area.powi(2) + self.volume.powi(2)
+    }
+    fn violation(&self) -> f64 {
+        self.area.powi(2) + self.volume.powi(2)
+    }
+    /// The augmented Lagrangian φ with multipliers (γ, P) and penalty ρ.
+    fn lagrangian(&self, targets: &Targets, tension: f64, pressure: f64, rho: f64) -> f64 {
+        self.energy + tension * self.area * targets.fluid_area
+            - pressure * self.volume * targets.volume
+            + 0.5 * rho * self.violation()
     }
 }
 
@@ -204,6 +337,10 @@ struct Stabilization {
     normals: Vec<Vector3<f64>>,
     /// μ m_i on fluid vertices, 0 on vertices of solid elements.
     weight: Vec<f64>,
+    /// m_i/m̄ on all vertices: the mass M of the inertia shift.
+    mass: Vec<f64>,
+    /// d̄, the mean |diagonal| of the Hessian at the anchor: the unit of δ.
+    mean_diag: f64,
     theta: f64,
 }
 
@@ -224,9 +361,21 @@ impl Stabilization {
     }
 }
 
+/// A factorization of K + δM with its Schur complement (module doc).
+#[derive(Clone, Copy, Debug)]
+struct Factored {
+    inertia: Inertia,
+    /// S = C (K + δM)⁻¹ Cᵀ.
+    schur: [[f64; 2]; 2],
+    /// C y with y = −(K + δM)⁻¹ (r + ∇S).
+    cy: [f64; 2],
+    /// n_neg(K + δM) + n_pos(S) − 2.
+    reduced_negative: usize,
+}
+
 /// The Newton solver of one vesicle: factorization and buffers reused across solves.
 pub struct NewtonSolver<'a> {
-    vesicle: &'a Vesicle,
+    pub(super) vesicle: &'a Vesicle,
     pub settings: NewtonSettings,
     factor: SymmetricFactor,
     ws: Assembly,
@@ -235,16 +384,21 @@ pub struct NewtonSolver<'a> {
     diagonal_blocks: Vec<[usize; 6]>,
     /// Vertices that carry no solid element (stabilized).
     fluid_vertex: Vec<bool>,
+    /// ∇²L + ∇²S (upper CSC values) at the current iterate.
     hessian: Vec<f64>,
+    /// The same plus the inertia shift δM.
+    shifted: Vec<f64>,
     rhs: Vec<f64>,
     solution: Vec<f64>,
     coefficients: Vec<f64>,
     zeros: Vec<f64>,
     /// Residual history of the last solve, kept also when it fails.
-    last_history: Vec<Iteration>,
+    pub(super) last_history: Vec<Iteration>,
 }
 
 const BLOCK_UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2)];
+/// Slots of BLOCK_UPPER on the diagonal.
+const BLOCK_DIAGONAL: [usize; 3] = [0, 2, 5];
 
 impl<'a> NewtonSolver<'a> {
     pub fn new(vesicle: &'a Vesicle, settings: NewtonSettings) -> Result<Self, FactorError> {
@@ -277,6 +431,7 @@ impl<'a> NewtonSolver<'a> {
             diagonal_blocks,
             fluid_vertex,
             hessian: vec![0.0; pattern.nnz()],
+            shifted: vec![0.0; pattern.nnz()],
             rhs: vec![0.0; 9 * nv],
             solution: vec![0.0; 9 * nv],
             coefficients: vec![0.0; nt],
@@ -306,11 +461,21 @@ impl<'a> NewtonSolver<'a> {
         let (aa, av, vv) = (dot(ga, ga), dot(ga, gv), dot(gv, gv));
         let (ea, ev) = (dot(&ge, ga), dot(&ge, gv));
         let det = aa * vv - av * av;
-        if !(det.abs() > 1e-300) {
+        if det.abs().partial_cmp(&1e-300) != Some(std::cmp::Ordering::Greater) {
             return (0.0, 0.0);
         }
         // Normal equations of min |ge + γ ga − P gv|²: [aa −av; −av vv] [γ; P] = [−ea; ev].
         ((-ea * vv - av * ev) / det, (aa * ev + av * ea) / det)
+    }
+
+    /// The state `x` with least-squares multipliers (the usual start of a solve).
+    pub fn start_at(&mut self, x: &[Vector3<f64>]) -> State {
+        let (tension, pressure) = self.least_squares_multipliers(x);
+        State {
+            x: x.to_vec(),
+            tension,
+            pressure,
+        }
     }
 
     fn stabilization(&self, x: &[Vector3<f64>], theta: f64) -> Stabilization {
@@ -320,9 +485,10 @@ impl<'a> NewtonSolver<'a> {
         let mean_diag = (0..nv)
             .map(|v| {
                 let b = &self.diagonal_blocks[v];
-                self.ws.hessian[b[0]].abs()
-                    + self.ws.hessian[b[2]].abs()
-                    + self.ws.hessian[b[5]].abs()
+                BLOCK_DIAGONAL
+                    .iter()
+                    .map(|&s| self.ws.hessian[b[s]].abs())
+                    .sum::<f64>()
             })
             .sum::<f64>()
             / (3 * nv) as f64;
@@ -339,6 +505,8 @@ impl<'a> NewtonSolver<'a> {
                     }
                 })
                 .collect(),
+            mass: area.iter().map(|a| a / mean_area).collect(),
+            mean_diag,
             theta,
         }
     }
@@ -354,8 +522,8 @@ impl<'a> NewtonSolver<'a> {
         self.coefficients[i.volume] = -pressure;
     }
 
-    /// Residual parts at `state` from the gradients in `ws`; fills `rhs[..n]` with
-    /// −(r + ∇S) when `fill` is set.
+    /// Residual parts at `state` from the gradients in `ws` (or `trial`); fills
+    /// `rhs[..n]` with −(r + ∇S) when `fill` is set.
     fn residual(
         &mut self,
         use_trial: bool,
@@ -398,148 +566,247 @@ impl<'a> NewtonSolver<'a> {
             (ge2.sqrt() + state.tension.abs() * ga2.sqrt() + state.pressure.abs() * gv2.sqrt())
                 .max(f64::MIN_POSITIVE);
         let e = self.vesicle.energies_from(ws);
-        let area = (e.fluid_area - targets.fluid_area).abs() / targets.fluid_area;
-        let volume = (e.volume - targets.volume).abs() / targets.volume;
+        let area = (e.fluid_area - targets.fluid_area) / targets.fluid_area;
+        let volume = (e.volume - targets.volume) / targets.volume;
         let merit = Merit {
             force: total2.sqrt(),
             scale,
             area,
             volume,
+            energy: e.bending + e.strain + stab.energy(&state.x),
         };
         let record = Iteration {
-            residual: (total2.sqrt() / scale).max(area).max(volume),
+            residual: (total2.sqrt() / scale).max(area.abs()).max(volume.abs()),
             force_residual: phys2.sqrt() / scale,
             normal_residual: normal2.sqrt() / scale,
             tangential_residual: tang2.max(0.0).sqrt() / scale,
-            area_residual: area,
-            volume_residual: volume,
+            area_residual: area.abs(),
+            volume_residual: volume.abs(),
             step_length: 0.0,
             tangential_stiffness: stab.theta,
             hessian_negative: 0,
+            reduced_negative: 0,
+            shift: 0.0,
+            escape: false,
         };
         (record, merit)
     }
 
     /// Equilibrium from `start` with the given targets: anchored Newton solves with
     /// decreasing tangential stiffness (see the module doc).
-    pub fn solve(&mut self, start: State, targets: Targets) -> Result<Equilibrium, SolveError> {
+    pub fn solve(&mut self, start: State, targets: Targets) -> Result<Equilibrium, Failure> {
         let t_total = Instant::now();
         let mut history = Vec::new();
         let mut timings = Timings::default();
-        let mut theta = self.settings.tangential_stiffness;
-        let mut state = start;
-        let mut best: Option<Equilibrium> = None;
-        let mut levels = 0;
-        let result = loop {
-            match self.anchored(state.clone(), targets, theta, &mut history, &mut timings) {
-                Ok(mut eq) => {
-                    levels += 1;
-                    eq.anchor_levels = levels;
-                    let done = eq.last.tangential_residual < self.settings.tolerance
-                        || theta <= self.settings.min_tangential_stiffness * (1.0 + 1e-12);
-                    state = eq.state.clone();
-                    best = Some(eq);
-                    if done {
-                        break Ok(());
-                    }
-                    theta = (theta / 10.0).max(self.settings.min_tangential_stiffness);
-                }
-                Err(e) => break Err(e),
-            }
-        };
+        let result = self.levels(start, targets, &mut history, &mut timings);
+        timings.total_s = t_total.elapsed().as_secs_f64();
+        self.finish(result, history, timings, "solve")
+    }
+
+    /// Attaches the history and timings to a result (and keeps the history).
+    pub(super) fn finish(
+        &mut self,
+        result: Result<Equilibrium, SolveError>,
+        history: Vec<Iteration>,
+        timings: Timings,
+        stage: &str,
+    ) -> Result<Equilibrium, Failure> {
         self.last_history = history.clone();
-        match (result, best) {
-            // A failure at a smaller θ keeps the last converged, stabilized state.
-            (_, Some(mut eq)) => {
-                timings.total_s = t_total.elapsed().as_secs_f64();
+        match result {
+            Ok(mut eq) => {
                 eq.history = history;
                 eq.timings = timings;
                 Ok(eq)
             }
-            (Err(e), None) => Err(e),
-            (Ok(()), None) => unreachable!("a successful loop has a state"),
+            Err(error) => Err(Failure {
+                error,
+                stage: stage.to_string(),
+                history,
+            }),
         }
     }
 
-    /// Newton on ∇(L + S) = 0 with the anchor at `start`.
-    fn anchored(
+    /// The anchored solves with θ decreasing by 10 per level (module doc).
+    pub(super) fn levels(
+        &mut self,
+        start: State,
+        targets: Targets,
+        history: &mut Vec<Iteration>,
+        timings: &mut Timings,
+    ) -> Result<Equilibrium, SolveError> {
+        let mut theta = self.settings.tangential_stiffness;
+        let mut state = start;
+        let mut best: Option<Equilibrium> = None;
+        let mut levels = 0;
+        let mut escapes = 0;
+        loop {
+            // Only the first level globalizes towards a minimum; the re-anchored ones
+            // start converged and only rebalance the fluid's tangential forces, by
+            // plain Newton (see the module doc for why they must not minimize).
+            let mode = if levels == 0 {
+                self.settings.mode
+            } else {
+                Mode::Stationary
+            };
+            match self.anchored(state.clone(), targets, theta, mode, history, timings) {
+                Ok(mut eq) => {
+                    levels += 1;
+                    escapes += eq.escapes;
+                    eq.anchor_levels = levels;
+                    eq.escapes = escapes;
+                    let done = eq.last.tangential_residual < self.settings.tolerance
+                        || theta <= self.settings.min_tangential_stiffness * (1.0 + 1e-12);
+                    state = eq.state.clone();
+                    if done {
+                        return Ok(eq);
+                    }
+                    best = Some(eq);
+                    theta = (theta / 10.0).max(self.settings.min_tangential_stiffness);
+                }
+                // A failure at a smaller θ keeps the last converged, stabilized state,
+                // saying so.
+                Err(e) => {
+                    return match best {
+                        Some(mut eq) => {
+                            eq.smaller_theta_failure = Some(e);
+                            Ok(eq)
+                        }
+                        None => Err(e),
+                    }
+                }
+            }
+        }
+    }
+
+    /// Newton on ∇(L + S) = 0 with the anchor at `start`, globalized as in the
+    /// module doc for [`Mode::Minimize`].
+    pub(super) fn anchored(
         &mut self,
         start: State,
         targets: Targets,
         theta: f64,
+        mode: Mode,
         history: &mut Vec<Iteration>,
         timings: &mut Timings,
     ) -> Result<Equilibrium, SolveError> {
         let n = 3 * start.x.len();
         let radius = self.vesicle.reduced.radius;
+        let minimize = mode == Mode::Minimize;
         let mut state = start;
         let mut stab: Option<Stabilization> = None;
+        let mut shift_memory = 0.0;
+        let mut rho: f64 = 0.0;
+        let mut escapes = 0;
         for iteration in 0..=self.settings.max_iterations {
             let t = Instant::now();
             self.coefficients_for(state.tension, state.pressure);
-            let coefficients = self.coefficients.clone();
+            let coefficients = std::mem::take(&mut self.coefficients);
             self.vesicle
                 .assemble(&state.x, &coefficients, Order::Hessian, &mut self.ws);
+            self.coefficients = coefficients;
             timings.assembly_s += t.elapsed().as_secs_f64();
             if !self.ws.values.iter().all(|v| v.is_finite()) {
                 return Err(SolveError::DegenerateStart);
             }
-            let stab_ref = stab.get_or_insert_with(|| self.stabilization(&state.x, theta));
-            let stab_now = Stabilization {
-                anchor: std::mem::take(&mut stab_ref.anchor),
-                normals: std::mem::take(&mut stab_ref.normals),
-                weight: std::mem::take(&mut stab_ref.weight),
-                theta,
+            let stab_now = match stab.take() {
+                Some(s) => s,
+                None => self.stabilization(&state.x, theta),
             };
             let (mut record, merit) = self.residual(false, &state, &targets, &stab_now, true);
             if !record.residual.is_finite() {
                 return Err(SolveError::DegenerateStart);
             }
-            let t = Instant::now();
-            let inertia = self
-                .factor_stabilized(&stab_now)
-                .map_err(|source| SolveError::Factor { iteration, source })?;
-            timings.factorization_s += t.elapsed().as_secs_f64();
-            record.hessian_negative = inertia.negative;
-            let converged = record.residual < self.settings.tolerance;
-            if converged || iteration == self.settings.max_iterations {
-                history.push(record);
-                if !converged {
-                    return Err(SolveError::MaxIterations {
-                        iterations: self.settings.max_iterations,
-                        residual: record.residual,
-                        tolerance: self.settings.tolerance,
+            self.stabilized_hessian(&stab_now);
+            // The unshifted factorization first: its inertia is the state's stability.
+            let mut factored = match self.factor_shifted(&stab_now, 0.0, n, timings) {
+                Ok(f) => Some(f),
+                Err(_) if minimize => None,
+                Err(source) => return Err(SolveError::Factor { iteration, source }),
+            };
+            if let Some(f) = factored {
+                record.hessian_negative = f.inertia.negative;
+                record.reduced_negative = f.reduced_negative;
+            }
+            // Near a saddle (small residual, indefinite reduced Hessian) the shifted
+            // steps only converge linearly to it when the gradient has no component
+            // along the negative modes (as for an axisymmetric shape and its m = 2
+            // modes): leave it along negative curvature.
+            let near_saddle = minimize
+                && record.residual < self.settings.escape_residual
+                && factored.is_some_and(|f| f.reduced_negative > 0)
+                && escapes < self.settings.max_escapes;
+            if near_saddle {
+                if let Some((next, length)) =
+                    self.escape(&state, &targets, &stab_now, &merit, n, timings)?
+                {
+                    history.push(Iteration {
+                        step_length: length,
+                        escape: true,
+                        ..record
                     });
+                    escapes += 1;
+                    state = next;
+                    stab = Some(stab_now);
+                    continue;
                 }
-                let t = Instant::now();
-                let (s, _) = self.schur(n);
-                timings.solve_s += t.elapsed().as_secs_f64();
-                let n_neg = (inertia.negative + symmetric2_positive(s)).saturating_sub(2);
+            }
+            if record.residual < self.settings.tolerance {
+                let Some(f) = factored else {
+                    let source = FactorError::ZeroPivot { index: 0 };
+                    return Err(SolveError::Factor { iteration, source });
+                };
+                history.push(record);
                 return Ok(Equilibrium {
                     energies: self.vesicle.energies_from(&self.ws),
                     stabilization_energy: stab_now.energy(&state.x),
                     state,
                     history: Vec::new(),
                     last: record,
-                    n_neg,
+                    n_neg: f.reduced_negative,
                     anchor_levels: 0,
+                    ramp_steps: 0,
+                    escapes,
+                    smaller_theta_failure: None,
                     timings: Timings::default(),
                 });
             }
+            if iteration == self.settings.max_iterations {
+                history.push(record);
+                return Err(SolveError::MaxIterations {
+                    iterations: self.settings.max_iterations,
+                    residual: record.residual,
+                    tolerance: self.settings.tolerance,
+                });
+            }
+            let mut shift = 0.0;
+            if minimize && factored.is_none_or(|f| f.reduced_negative > 0) {
+                match self.correct_inertia(&stab_now, shift_memory / 4.0, n, timings) {
+                    Ok((f, s)) => {
+                        factored = Some(f);
+                        shift = s;
+                    }
+                    Err(s) => {
+                        history.push(record);
+                        return Err(SolveError::InertiaCorrection {
+                            iteration,
+                            residual: record.residual,
+                            shift: s,
+                        });
+                    }
+                }
+            }
+            shift_memory = shift;
+            record.shift = shift;
+            let f = factored.expect("factored unless minimizing, which shifts until it factors");
+
             // KKT step by the Schur complement (module doc).
             let t = Instant::now();
-            let e = self.vesicle.energies_from(&self.ws);
-            let c = [e.fluid_area - targets.fluid_area, e.volume - targets.volume];
-            let (s, y_c) = self.schur(n);
-            let b = [y_c[0] + c[0], y_c[1] + c[1]];
-            let det = s[0][0] * s[1][1] - s[0][1] * s[1][0];
-            if !(det.abs() > 1e-300) || !det.is_finite() {
-                return Err(SolveError::SingularConstraints { iteration });
-            }
-            let dl = [
-                (s[1][1] * b[0] - s[0][1] * b[1]) / det,
-                (s[0][0] * b[1] - s[1][0] * b[0]) / det,
+            let c = [
+                merit.area * targets.fluid_area,
+                merit.volume * targets.volume,
             ];
+            let dl = solve2(f.schur, [f.cy[0] + c[0], f.cy[1] + c[1]])
+                .ok_or(SolveError::SingularConstraints { iteration })?;
             let (y, z) = self.solution.split_at(n);
             let (za, zv) = z.split_at(n);
             let dx: Vec<f64> = (0..n)
@@ -547,6 +814,16 @@ impl<'a> NewtonSolver<'a> {
                 .collect();
             // λ = (γ, −P): δγ = dl[0], δP = −dl[1].
             let (dgamma, dpressure) = (dl[0], -dl[1]);
+            let (tension, pressure) = (state.tension + dgamma, state.pressure + dpressure);
+            // δXᵀ(K + δM)δX from the KKT rows, and the slope of φ (module doc).
+            let curvature = dot(&dx, &self.rhs[..n]) + c[0] * dl[0] + c[1] * dl[1];
+            let violation = merit.violation();
+            if curvature < 0.0 && violation > 0.0 {
+                rho = rho.max(-2.0 * curvature / violation);
+            }
+            let slope = -curvature - rho * violation;
+            let phi0 = merit.lagrangian(&targets, tension, pressure, rho);
+            let residual0 = merit.residual(merit.scale);
             timings.solve_s += t.elapsed().as_secs_f64();
 
             let max_disp = (0..n / 3)
@@ -555,6 +832,7 @@ impl<'a> NewtonSolver<'a> {
             let mut alpha =
                 (self.settings.max_step * radius / max_disp.max(f64::MIN_POSITIVE)).min(1.0);
             let mut accepted = None;
+            let mut any_finite = false;
             for _ in 0..30 {
                 let trial = State {
                     x: state
@@ -573,10 +851,20 @@ impl<'a> NewtonSolver<'a> {
                     .assemble(&trial.x, &self.zeros, Order::Gradient, &mut self.trial);
                 timings.assembly_s += t.elapsed().as_secs_f64();
                 if self.trial.values.iter().all(|v| v.is_finite()) {
+                    any_finite = true;
                     let (_, m) = self.residual(true, &trial, &targets, &stab_now, false);
-                    let phi = m.value(merit.scale);
-                    // Armijo on φ: the Newton step predicts φ(α) ≈ (1 − α)² φ(0).
-                    if phi.is_finite() && phi <= (1.0 - 2e-4 * alpha) * merit.value(merit.scale) {
+                    // Armijo on φ (energy) or, for an unshifted step, on the residual
+                    // merit, whose Newton model is φ_r(α) ≈ (1 − α)² φ_r(0).
+                    let energy_ok = minimize
+                        && slope < 0.0
+                        && m.lagrangian(&targets, tension, pressure, rho)
+                            <= phi0 + 1e-4 * alpha * slope;
+                    // (Also shifted steps at a saddle that could not be escaped, so
+                    // that it converges and is reported with its n_neg.)
+                    let residual_ok = (shift == 0.0
+                        || record.residual < self.settings.escape_residual)
+                        && m.residual(merit.scale) <= (1.0 - 2e-4 * alpha) * residual0;
+                    if energy_ok || residual_ok {
                         accepted = Some(trial);
                         break;
                     }
@@ -585,9 +873,16 @@ impl<'a> NewtonSolver<'a> {
             }
             let Some(next) = accepted else {
                 history.push(record);
-                return Err(SolveError::LineSearch {
-                    iteration,
-                    residual: record.residual,
+                return Err(if any_finite {
+                    SolveError::LineSearch {
+                        iteration,
+                        residual: record.residual,
+                    }
+                } else {
+                    SolveError::Degenerate {
+                        iteration,
+                        residual: record.residual,
+                    }
                 });
             };
             history.push(Iteration {
@@ -598,6 +893,163 @@ impl<'a> NewtonSolver<'a> {
             stab = Some(stab_now);
         }
         unreachable!("the loop returns at its last iteration")
+    }
+
+    /// Raises δ tenfold from max(`start`, `min_shift`) until K + δM has the right
+    /// reduced inertia; returns the factorization and δ, or the δ it gave up at.
+    fn correct_inertia(
+        &mut self,
+        stab: &Stabilization,
+        start: f64,
+        n: usize,
+        timings: &mut Timings,
+    ) -> Result<(Factored, f64), f64> {
+        let mut shift = start.max(self.settings.min_shift);
+        while shift <= self.settings.max_shift {
+            if let Ok(f) = self.factor_shifted(stab, shift, n, timings) {
+                if f.reduced_negative == 0 {
+                    return Ok((f, shift));
+                }
+            }
+            shift *= 10.0;
+        }
+        Err(shift)
+    }
+
+    /// Moves a converged saddle along its most negative curvature on the constraint
+    /// manifold (module doc, step 3); `None` when no such direction lowers the
+    /// Lagrangian.
+    fn escape(
+        &mut self,
+        state: &State,
+        targets: &Targets,
+        stab: &Stabilization,
+        merit: &Merit,
+        n: usize,
+        timings: &mut Timings,
+    ) -> Result<Option<(State, f64)>, SolveError> {
+        let Ok((f, _)) = self.correct_inertia(stab, 0.0, n, timings) else {
+            return Ok(None);
+        };
+        let t = Instant::now();
+        // Inverse iteration for the pencil (K, M) on C v = 0: Z = (K + δM)⁻¹Cᵀ is in
+        // solution[n..3n] from the factorization; the iterate's solve uses [..n].
+        let mut rng = SplitMix(0x005e_ede5_ca9e);
+        let mut v: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let mut kv = vec![0.0; n];
+        for _ in 0..12 {
+            for (k, (out, vk)) in self.solution[..n].iter_mut().zip(&v).enumerate() {
+                *out = stab.mass[k / 3] * vk;
+            }
+            self.factor.solve_in_place(&mut self.solution[..n], 1);
+            let (w, z) = self.solution.split_at(n);
+            let (za, zv) = z.split_at(n);
+            let (ca, cv) = (&self.rhs[n..2 * n], &self.rhs[2 * n..3 * n]);
+            let Some(mu) = solve2(f.schur, [dot(ca, w), dot(cv, w)]) else {
+                return Ok(None);
+            };
+            for (k, vk) in v.iter_mut().enumerate() {
+                *vk = w[k] - za[k] * mu[0] - zv[k] * mu[1];
+            }
+            let norm = mass_norm(&v, &stab.mass);
+            v.iter_mut().for_each(|a| *a /= norm);
+        }
+        symmetric_product(self.vesicle, &self.hessian, &v, &mut kv);
+        let quotient = dot(&v, &kv);
+        timings.solve_s += t.elapsed().as_secs_f64();
+        if quotient.is_nan() || quotient >= 0.0 {
+            return Ok(None);
+        }
+        let max_disp = (0..n / 3)
+            .map(|i| (v[3 * i].powi(2) + v[3 * i + 1].powi(2) + v[3 * i + 2].powi(2)).sqrt())
+            .fold(0.0, f64::max);
+        let radius = self.vesicle.reduced.radius;
+        let phi0 = merit.lagrangian(targets, state.tension, state.pressure, 0.0);
+        let mut length = 0.02 * radius / max_disp;
+        for _ in 0..10 {
+            // Second-order model: φ(±εv) − φ0 ≈ ½ε² vᵀKv < 0; ask for a tenth of it.
+            let wanted = phi0 + 0.05 * length * length * quotient;
+            let mut best: Option<(f64, State)> = None;
+            for sign in [1.0, -1.0] {
+                let trial = State {
+                    x: state
+                        .x
+                        .iter()
+                        .enumerate()
+                        .map(|(i, p)| {
+                            p + sign * length * Vector3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2])
+                        })
+                        .collect(),
+                    ..state.clone()
+                };
+                self.vesicle
+                    .assemble(&trial.x, &self.zeros, Order::Gradient, &mut self.trial);
+                if self.trial.values.iter().all(|v| v.is_finite()) {
+                    let (_, m) = self.residual(true, &trial, targets, stab, false);
+                    let phi = m.lagrangian(targets, state.tension, state.pressure, 0.0);
+                    if phi < wanted && best.as_ref().is_none_or(|(b, _)| phi < *b) {
+                        best = Some((phi, trial));
+                    }
+                }
+            }
+            if let Some((_, trial)) = best {
+                return Ok(Some((trial, length * max_disp / radius)));
+            }
+            length *= 0.5;
+        }
+        Ok(None)
+    }
+
+    /// Fills `hessian` with ∇²L + ∇²S from the assembled ∇²L.
+    fn stabilized_hessian(&mut self, stab: &Stabilization) {
+        self.hessian.copy_from_slice(&self.ws.hessian);
+        for (v, b) in self.diagonal_blocks.iter().enumerate() {
+            let w = stab.weight[v];
+            if w == 0.0 {
+                continue;
+            }
+            let nrm = stab.normals[v];
+            for (slot, &(r, c)) in BLOCK_UPPER.iter().enumerate() {
+                let delta = if r == c { 1.0 } else { 0.0 };
+                self.hessian[b[slot]] += w * (delta - nrm[r] * nrm[c]);
+            }
+        }
+    }
+
+    /// Factors ∇²L + ∇²S + δ d̄ M and solves for the Schur complement (rhs[..n] must
+    /// hold −(r + ∇S)).
+    fn factor_shifted(
+        &mut self,
+        stab: &Stabilization,
+        shift: f64,
+        n: usize,
+        timings: &mut Timings,
+    ) -> Result<Factored, FactorError> {
+        let t = Instant::now();
+        let inertia = if shift == 0.0 {
+            self.factor.factor(&self.hessian)
+        } else {
+            self.shifted.copy_from_slice(&self.hessian);
+            let unit = shift * stab.mean_diag;
+            for (v, b) in self.diagonal_blocks.iter().enumerate() {
+                for &s in &BLOCK_DIAGONAL {
+                    self.shifted[b[s]] += unit * stab.mass[v];
+                }
+            }
+            self.factor.factor(&self.shifted)
+        };
+        timings.factorization_s += t.elapsed().as_secs_f64();
+        let inertia = inertia?;
+        let t = Instant::now();
+        let (schur, cy) = self.schur(n);
+        timings.solve_s += t.elapsed().as_secs_f64();
+        let reduced_negative = (inertia.negative + symmetric2_positive(schur)).saturating_sub(2);
+        Ok(Factored {
+            inertia,
+            schur,
+            cy,
+            reduced_negative,
+        })
     }
 
     /// Solves K [y, Z] = [−(r + ∇S), ∇A_f, ∇V] into `solution` (rhs[..n] must hold
@@ -616,22 +1068,43 @@ impl<'a> NewtonSolver<'a> {
             [dot(ca, y), dot(cv, y)],
         )
     }
+}
 
-    /// Factors ∇²L + ∇²S; returns the inertia of the factored matrix.
-    fn factor_stabilized(&mut self, stab: &Stabilization) -> Result<Inertia, FactorError> {
-        self.hessian.copy_from_slice(&self.ws.hessian);
-        for (v, b) in self.diagonal_blocks.iter().enumerate() {
-            let w = stab.weight[v];
-            if w == 0.0 {
-                continue;
-            }
-            let nrm = stab.normals[v];
-            for (slot, &(r, c)) in BLOCK_UPPER.iter().enumerate() {
-                let delta = if r == c { 1.0 } else { 0.0 };
-                self.hessian[b[slot]] += w * (delta - nrm[r] * nrm[c]);
+/// Solution of the 2×2 system s x = b, `None` when s is (numerically) singular.
+fn solve2(s: [[f64; 2]; 2], b: [f64; 2]) -> Option<[f64; 2]> {
+    let det = s[0][0] * s[1][1] - s[0][1] * s[1][0];
+    if !det.is_finite() || det.abs() <= 1e-300 {
+        return None;
+    }
+    Some([
+        (s[1][1] * b[0] - s[0][1] * b[1]) / det,
+        (s[0][0] * b[1] - s[1][0] * b[0]) / det,
+    ])
+}
+
+/// ‖v‖_M with the lumped mass per vertex.
+fn mass_norm(v: &[f64], mass: &[f64]) -> f64 {
+    v.iter()
+        .enumerate()
+        .map(|(k, a)| mass[k / 3] * a * a)
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// out = A v for the symmetric matrix whose upper triangle `values` lies on the
+/// vesicle's Hessian pattern.
+fn symmetric_product(vesicle: &Vesicle, values: &[f64], v: &[f64], out: &mut [f64]) {
+    let pattern = vesicle.assembler.pattern();
+    let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+    out.fill(0.0);
+    for j in 0..v.len() {
+        for p in cp[j]..cp[j + 1] {
+            let i = ri[p];
+            out[i] += values[p] * v[j];
+            if i != j {
+                out[j] += values[p] * v[i];
             }
         }
-        self.factor.factor(&self.hessian)
     }
 }
 
