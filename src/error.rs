@@ -2,6 +2,7 @@
 
 use crate::geometry::GeometryError;
 use crate::mesh::{IcosphereError, MeshError, MeshIoError, SolidError};
+use crate::solve::FactorError;
 use crate::subdivision::patch::PatchError;
 use crate::subdivision::quadrature::UnknownDegree;
 
@@ -21,6 +22,8 @@ pub enum Error {
     Geometry(#[from] GeometryError),
     #[error(transparent)]
     Quadrature(#[from] UnknownDegree),
+    #[error(transparent)]
+    Factor(#[from] FactorError),
     #[error("{field} = {value} is outside the allowed range {allowed}")]
     Parameter {
         field: &'static str,

@@ -154,3 +154,83 @@ pub fn derivative_checks() -> Result<Section> {
         wall_s: t0.elapsed().as_secs_f64(),
     })
 }
+
+/// Pure-fluid prolate and oblate equilibria on icospheres against the independent
+/// axisymmetric reference ([`crate::validation::axisymmetric`], 48 modes): relative
+/// energy error per level, Newton iterations, stability and run time. Each state is
+/// solved directly from an ellipsoid (aspect 1.5 prolate, 0.6 oblate) of the same
+/// area, in the stationary mode (any stability); a failed solve is reported as such,
+/// not skipped.
+pub fn fluid_branches(levels: &[u32], vbars: &[f64]) -> Result<Section> {
+    use crate::solve::newton::{Mode, NewtonSettings, NewtonSolver, Targets};
+    use crate::validation::axisymmetric::{self, Branch};
+    let t0 = Instant::now();
+    let mut md = String::new();
+    writeln!(md, "| branch | v̄ | level | vertices | Ē | Ē reference | rel. error | γ̄ | P̄ | 2γ̄ − P̄v̄ | n_neg | iterations | wall (s) |").ok();
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|").ok();
+    let mut passed = true;
+    for (branch, aspect, name) in [
+        (Branch::Prolate, 1.5, "prolate"),
+        (Branch::Oblate, 0.6, "oblate"),
+    ] {
+        for &vbar in vbars {
+            let reference = axisymmetric::solve(branch, vbar, 48).ok();
+            for &level in levels {
+                let sphere = icosphere(level)?;
+                let s = f64::sqrt(aspect);
+                let ell = sphere.with_vertices(
+                    sphere
+                        .vertices
+                        .iter()
+                        .map(|p| Vector3::new(p.x / s, p.y / s, p.z * aspect))
+                        .collect(),
+                );
+                let v = Vesicle::new(&ell, Parameters::default())?;
+                let t = Instant::now();
+                // The oblate branch is unstable above v̄ ≈ 0.65 (a saddle the minimizer
+                // would leave for the prolate), so branches are followed as stationary
+                // points and their stability reported, not imposed.
+                let settings = NewtonSettings {
+                    mode: Mode::Stationary,
+                    ..NewtonSettings::default()
+                };
+                let mut solver = NewtonSolver::new(&v, settings)?;
+                let start = solver.start_at(&ell.vertices);
+                let r = v.reduced;
+                let targets = Targets {
+                    fluid_area: v.fluid_area_target,
+                    volume: vbar * 4.0 * std::f64::consts::PI * r.radius.powi(3) / 3.0,
+                };
+                let reference_e = reference.as_ref().map(|a| a.energy);
+                let ref_cell = reference_e.map_or("—".to_string(), |e| format!("{e:.8}"));
+                match solver.solve(start, targets) {
+                    Ok(eq) => {
+                        let e = r.energy(eq.energies.bending);
+                        let (gb, pb) = (r.tension(eq.state.tension), r.pressure(eq.state.pressure));
+                        let err = reference_e.map_or(f64::NAN, |re| (e - re) / re);
+                        writeln!(
+                            md,
+                            "| {name} | {vbar} | {level} | {} | {e:.8} | {ref_cell} | {err:+.2e} | {gb:.4} | {pb:.4} | {:+.1e} | {} | {} | {:.1} |",
+                            v.n_vertices(),
+                            2.0 * gb - pb * vbar,
+                            eq.n_neg,
+                            eq.iterations(),
+                            t.elapsed().as_secs_f64()
+                        )
+                        .ok();
+                    }
+                    Err(f) => {
+                        passed = false;
+                        writeln!(md, "| {name} | {vbar} | {level} | {} | failed: {} | {ref_cell} | | | | | | | {:.1} |", v.n_vertices(), f.error, t.elapsed().as_secs_f64()).ok();
+                    }
+                }
+            }
+        }
+    }
+    Ok(Section {
+        name: "fluid-branches",
+        passed,
+        markdown: md,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}

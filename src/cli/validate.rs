@@ -49,7 +49,13 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         return Err(Error::WouldOverwrite { path: shown(path) });
     }
     let start = Instant::now();
-    let top = if args.suite == Suite::Full { 6 } else { 5 };
+    let full = args.suite == Suite::Full;
+    let top = if full { 6 } else { 5 };
+    let (fluid_levels, fluid_vbars): (&[u32], &[f64]) = if full {
+        (&[3, 4], &[0.95, 0.9, 0.85, 0.8, 0.7, 0.6])
+    } else {
+        (&[3], &[0.9])
+    };
     let studies = vec![
         Study {
             section: report::sphere_geometry(3..=top)?,
@@ -65,6 +71,11 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
             section: report::derivative_checks()?,
             title: "Exact derivatives of the assembled energies",
             what: "Largest relative error over 3 random directions of each term's gradient (against Richardson-extrapolated central differences, relative to ‖∇F‖‖d‖) and Hessian (against central differences of the gradient, relative to ‖∇²F d‖), on randomly displaced states (2% of R) with regular and extraordinary elements. Must be below 1e-7. The density-level derivatives are also checked against automatic differentiation (num-dual) to 1e-12 in tests/energy_density.rs.",
+        },
+        Study {
+            section: report::fluid_branches(fluid_levels, fluid_vbars)?,
+            title: "Fluid vesicles: Newton equilibria against the axisymmetric reference",
+            what: "Pure fluid, zero spontaneous curvature. Each state is solved from an ellipsoid (prolate aspect 1.5, oblate 0.6) of the same area directly at the target v̄ (no continuation yet), as the nearest stationary point (the oblate is unstable above v̄ ≈ 0.65; n_neg reports it), to a relative residual below 1e-10; Ē against the independent axisymmetric solution of vesicle::validation::axisymmetric (48 sine modes, converged to ~1e-14). 2γ̄ − P̄v̄ vanishes for an exact equilibrium of a scale-invariant energy; here it is bounded by the tangential residual the fluid's stabilization carries. A solve that fails, or lands on another branch, is listed as it is. Every solve must converge.",
         },
     ];
     let passed = studies.iter().filter(|s| s.section.passed).count();
