@@ -27,7 +27,7 @@ pub mod pattern;
 pub use pattern::{HessianPattern, ScatterMap};
 
 use crate::energy::{DensityDerivs, Order};
-use crate::geometry::Jet;
+use crate::geometry::{Jet, JET_LEN};
 use crate::subdivision::LoopSurface;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -68,20 +68,74 @@ pub struct Assembly {
 pub struct Assembler {
     pattern: HessianPattern,
     scatter: ScatterMap,
+    /// Compact groups of elements, each assembled in order by one task.
+    chunks: Vec<Vec<u32>>,
+    /// Chunk indices by colour: the chunks of a colour share no control point.
     colors: Vec<Vec<u32>>,
     max_control: usize,
 }
 
-/// Per-thread scratch of the element kernel.
+/// Elements per chunk (see [`coloring::chunks`]): large enough that consecutive
+/// elements reuse each other's Hessian columns, small enough that the columns of a
+/// chunk fit in L2 and every colour still has many chunks to share among threads.
+const CHUNK_ELEMENTS: usize = 128;
+
+/// Width of the lane blocks of the element kernel. Control points are padded to a
+/// multiple of it (with zero basis functions), so the inner loops of the contraction
+/// run over fixed-width arrays that the compiler keeps in SIMD registers.
+const LANES: usize = 4;
+type Lane = [f64; LANES];
+const ZERO: Lane = [0.0; LANES];
+
+/// Largest number of lane blocks per element the kernel is instantiated for:
+/// 32 control points, i.e. vertices of valence up to 26.
+const MAX_LANE_BLOCKS: usize = 8;
+
+/// Number of jet slots.
+const SLOTS: usize = JET_LEN / 3;
+
+/// Component pairs (r, c), r ≤ c, of the 3×3 blocks: the element Hessian is formed
+/// as one control-point matrix K^{rc} per pair (see [`contract`]); those of r > c are
+/// their transposes.
+const COMPONENT_PAIRS: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+
+/// Index in [`COMPONENT_PAIRS`] of (r, c), r ≤ c.
+#[inline(always)]
+fn component_pair(r: usize, c: usize) -> usize {
+    debug_assert!(r <= c);
+    [[0, 1, 2], [1, 3, 4], [2, 4, 5]][r][c]
+}
+
+/// What every element of one assembly reads.
+#[derive(Clone, Copy)]
+struct Inputs<'a> {
+    surface: &'a LoopSurface,
+    x: &'a [Vector3<f64>],
+    terms: &'a [&'a dyn Integrand],
+    coefs: &'a [f64],
+    order: Order,
+}
+
+/// Where elements write: the workspace, shared by the tasks of one colour.
+struct Outputs {
+    gradients: Vec<Disjoint>,
+    hessian: Disjoint,
+    element_values: Disjoint,
+}
+
+/// Per-thread scratch of the element kernel, sized for the largest element; an
+/// element with nb lane blocks uses the leading parts.
 struct Scratch {
     term: DensityDerivs,
     combined: DensityDerivs,
-    /// Per term, the element gradient (3 per control point).
-    gradient: Vec<Vec<f64>>,
-    /// T_I[l] = Σ_k N_{I,k} H_{kl}: per control point, 6 slot blocks of 3×3.
-    partial: Vec<[[f64; 9]; 6]>,
-    /// Element Hessian blocks for pairs a ≤ b, row-major 3×3.
-    blocks: Vec<[f64; 9]>,
+    /// The element's control points, gathered once for all its quadrature points.
+    x: Vec<Vector3<f64>>,
+    /// `gradient[(3t + r) nb + j]`: component r of term t's element gradient at
+    /// control points 4j..4j+4.
+    gradient: Vec<Lane>,
+    /// `blocks[(p n + a) nb + j]`: row a of K^{rc}, p = (r, c), at columns 4j..4j+4;
+    /// for r = c only the lanes holding the columns b ≥ a are formed.
+    blocks: Vec<Lane>,
     values: Vec<f64>,
 }
 
@@ -100,18 +154,46 @@ impl Disjoint {
     }
 }
 
+/// The element kernel (compute and scatter) for elements of `NB` lane blocks.
+///
+/// # Safety
+/// As [`Assembler::scatter_element`]: no other task touches this element's entries.
+type Kernel = unsafe fn(&Assembler, &Inputs, usize, &mut Scratch, &Outputs);
+
+/// [`Assembler::kernel`] for 1..=MAX_LANE_BLOCKS lane blocks: a monomorphic kernel
+/// per size, so that every lane loop has a compile-time trip count.
+const KERNELS: [Kernel; MAX_LANE_BLOCKS] = [
+    Assembler::kernel::<1>,
+    Assembler::kernel::<2>,
+    Assembler::kernel::<3>,
+    Assembler::kernel::<4>,
+    Assembler::kernel::<5>,
+    Assembler::kernel::<6>,
+    Assembler::kernel::<7>,
+    Assembler::kernel::<8>,
+];
+
 impl Assembler {
+    /// # Panics
+    /// If an element has more than 32 control points (a vertex of valence > 26).
     pub fn new(surface: &LoopSurface) -> Self {
         let pattern = HessianPattern::new(surface);
         let scatter = ScatterMap::new(surface, &pattern);
-        let colors = coloring::color_elements(surface);
+        let chunks = coloring::chunks(surface, CHUNK_ELEMENTS);
+        let colors = coloring::color_chunks(surface, &chunks);
         let max_control = (0..surface.n_elements())
             .map(|e| surface.control_points(e).len())
             .max()
             .unwrap_or(0);
+        assert!(
+            max_control <= LANES * MAX_LANE_BLOCKS,
+            "elements with {max_control} control points (at most {} supported)",
+            LANES * MAX_LANE_BLOCKS
+        );
         Assembler {
             pattern,
             scatter,
+            chunks,
             colors,
             max_control,
         }
@@ -121,6 +203,7 @@ impl Assembler {
         &self.pattern
     }
 
+    /// Number of colours, i.e. of parallel passes (over chunks of elements).
     pub fn n_colors(&self) -> usize {
         self.colors.len()
     }
@@ -137,12 +220,13 @@ impl Assembler {
 
     fn scratch(&self, n_terms: usize) -> Scratch {
         let n = self.max_control;
+        let nb = n.div_ceil(LANES);
         Scratch {
             term: DensityDerivs::zero(),
             combined: DensityDerivs::zero(),
-            gradient: vec![vec![0.0; 3 * n]; n_terms],
-            partial: vec![[[0.0; 9]; 6]; n],
-            blocks: vec![[0.0; 9]; n * (n + 1) / 2],
+            x: Vec::with_capacity(n),
+            gradient: vec![ZERO; 3 * n_terms * nb],
+            blocks: vec![ZERO; COMPONENT_PAIRS.len() * n * nb],
             values: vec![0.0; n_terms],
         }
     }
@@ -174,25 +258,35 @@ impl Assembler {
         if order >= Order::Hessian {
             out.hessian.fill(0.0);
         }
-        let grads: Vec<Disjoint> = out
-            .gradients
-            .iter_mut()
-            .map(|g| Disjoint(g.as_mut_ptr()))
-            .collect();
-        let hess = Disjoint(out.hessian.as_mut_ptr());
-        let elem_values = Disjoint(out.element_values.as_mut_ptr());
+        let inputs = Inputs {
+            surface,
+            x,
+            terms,
+            coefs: hessian_coefficients,
+            order,
+        };
+        let outputs = Outputs {
+            gradients: out
+                .gradients
+                .iter_mut()
+                .map(|g| Disjoint(g.as_mut_ptr()))
+                .collect(),
+            hessian: Disjoint(out.hessian.as_mut_ptr()),
+            element_values: Disjoint(out.element_values.as_mut_ptr()),
+        };
         for class in &self.colors {
             class.par_iter().for_each_init(
                 || self.scratch(nt),
-                |s, &e| {
-                    let e = e as usize;
-                    self.element(surface, e, x, terms, hessian_coefficients, order, s);
-                    // SAFETY: elements of one colour share no control point, so the
-                    // gradient entries and Hessian blocks written here are written by
-                    // no other task of this colour; element values are per element.
-                    unsafe {
-                        self.scatter_element(surface, e, nt, order, s, &grads, hess, elem_values)
-                    };
+                |s, &chunk| {
+                    for &e in &self.chunks[chunk as usize] {
+                        let e = e as usize;
+                        let nb = surface.control_points(e).len().div_ceil(LANES);
+                        // SAFETY: chunks of one colour share no control point, so the
+                        // gradient entries and Hessian blocks this element writes are
+                        // written by no other task of this colour; element values are
+                        // per element. Colours are separated by the join of par_iter.
+                        unsafe { KERNELS[nb - 1](self, &inputs, e, s, &outputs) };
+                    }
                 },
             );
         }
@@ -201,27 +295,42 @@ impl Assembler {
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn element(
+    /// Element e (with `NB` lane blocks): its integrals into the scratch, then into
+    /// the workspace.
+    ///
+    /// # Safety
+    /// See [`Assembler::scatter_element`].
+    unsafe fn kernel<const NB: usize>(
         &self,
-        surface: &LoopSurface,
+        inputs: &Inputs,
         e: usize,
-        x: &[Vector3<f64>],
-        terms: &[&dyn Integrand],
-        coefs: &[f64],
-        order: Order,
         s: &mut Scratch,
+        out: &Outputs,
     ) {
-        let n = surface.control_points(e).len();
-        s.values.iter_mut().for_each(|v| *v = 0.0);
+        self.element::<NB>(inputs, e, s);
+        self.scatter_element::<NB>(inputs, e, s, out);
+    }
+
+    fn element<const NB: usize>(&self, inputs: &Inputs, e: usize, s: &mut Scratch) {
+        let Inputs {
+            surface,
+            x,
+            terms,
+            coefs,
+            order,
+        } = *inputs;
+        let ctrl = surface.control_points(e);
+        let n = ctrl.len();
+        debug_assert_eq!(n.div_ceil(LANES), NB);
+        let gradient = &mut s.gradient[..3 * terms.len() * NB];
+        let blocks = &mut s.blocks[..COMPONENT_PAIRS.len() * n * NB];
+        s.values.fill(0.0);
         if order >= Order::Gradient {
-            s.gradient.iter_mut().for_each(|g| g[..3 * n].fill(0.0));
+            gradient.fill(ZERO);
         }
         let want_h = order >= Order::Hessian;
         if want_h {
-            s.blocks[..n * (n + 1) / 2]
-                .iter_mut()
-                .for_each(|b| *b = [0.0; 9]);
+            blocks.fill(ZERO);
         }
         // Bit t set: term t covers this element (at most 64 terms, checked in assemble).
         let active: u64 = terms
@@ -232,40 +341,69 @@ impl Assembler {
         if active == 0 {
             return;
         }
-        let slots = terms
-            .iter()
-            .enumerate()
-            .filter(|(t, _)| active & (1 << t) != 0)
-            .map(|(_, term)| term.slots())
-            .reduce(|a, b| a.start.min(b.start)..a.end.max(b.end))
-            .unwrap_or(0..0);
+        // Slot blocks (k, l) of the combined density Hessian that may be nonzero: the
+        // union of the squares slots × slots of its terms. `coupled[k]` is the hull
+        // of the l coupled to k; x couples only to (x, a1, a2), through the volume,
+        // so 6 of the 36 blocks are skipped. A term with c_t = 0 is not in the
+        // Hessian and is evaluated only to first order.
+        let mut coupled: [Range<usize>; SLOTS] = std::array::from_fn(|_| 0..0);
+        let mut hessian_slots = 0..0;
+        let mut term_order = [order; 64];
+        for (t, term) in terms.iter().enumerate() {
+            if active & (1 << t) == 0 || !want_h {
+                continue;
+            }
+            if coefs[t] == 0.0 {
+                term_order[t] = Order::Gradient;
+                continue;
+            }
+            let ts = term.slots();
+            hessian_slots = hull(&hessian_slots, &ts);
+            for k in ts.clone() {
+                coupled[k] = hull(&coupled[k], &ts);
+            }
+        }
+        s.x.clear();
+        s.x.extend(ctrl.iter().map(|&i| x[i as usize]));
+        // Padding control points (past n) keep a zero basis.
+        let mut basis = [[ZERO; NB]; SLOTS];
         for q in 0..surface.n_quadrature_points(e) {
-            let jet = surface.jet(e, q, x);
             let phi = surface.basis(e, q);
+            let jet = Jet::from_basis(phi, |i| s.x[i]);
             let w = surface.weight(e, q);
+            if order >= Order::Gradient {
+                for (a, pa) in phi.iter().enumerate() {
+                    for (bk, &p) in basis.iter_mut().zip(pa) {
+                        bk[a / LANES][a % LANES] = p;
+                    }
+                }
+            }
             if want_h {
-                s.combined.clear(Order::Hessian);
+                s.combined
+                    .clear_slots(Order::Hessian, hessian_slots.clone());
             }
             for (t, term) in terms.iter().enumerate() {
                 if active & (1 << t) == 0 {
                     continue;
                 }
-                s.term.clear(order);
-                term.accumulate(e, q, &jet, order, w, &mut s.term);
+                let ts = term.slots();
+                s.term.clear_slots(term_order[t], ts.clone());
+                term.accumulate(e, q, &jet, term_order[t], w, &mut s.term);
                 s.values[t] += s.term.value;
                 if order >= Order::Gradient {
-                    let ts = term.slots();
-                    let g = &mut s.gradient[t];
-                    for (i, p) in phi.iter().enumerate() {
-                        for k in ts.clone() {
-                            for r in 0..3 {
-                                g[3 * i + r] += p[k] * s.term.gradient[3 * k + r];
+                    let g = &mut gradient[3 * t * NB..3 * (t + 1) * NB];
+                    for k in ts.clone() {
+                        for r in 0..3 {
+                            let d = s.term.gradient[3 * k + r];
+                            for (gj, nj) in g[r * NB..(r + 1) * NB].iter_mut().zip(&basis[k]) {
+                                for i in 0..LANES {
+                                    gj[i] += nj[i] * d;
+                                }
                             }
                         }
                     }
                 }
-                if want_h && coefs[t] != 0.0 {
-                    let ts = term.slots();
+                if term_order[t] >= Order::Hessian {
                     for row in 3 * ts.start..3 * ts.end {
                         for col in 3 * ts.start..3 * ts.end {
                             s.combined.hessian[row][col] += coefs[t] * s.term.hessian[row][col];
@@ -273,60 +411,66 @@ impl Assembler {
                     }
                 }
             }
-            if want_h {
-                contract(
-                    &s.combined,
-                    phi,
-                    slots.clone(),
-                    &mut s.partial,
-                    &mut s.blocks,
-                );
+            if want_h && !hessian_slots.is_empty() {
+                contract::<NB>(&s.combined, phi, &basis, &coupled, blocks);
             }
         }
     }
 
+    /// Adds element e's values, gradients and Hessian blocks from the scratch into
+    /// the workspace.
+    ///
     /// # Safety
-    /// See [`Disjoint::add`]: the caller processes one colour at a time.
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn scatter_element(
+    /// No other task may access element e's entries concurrently: the caller
+    /// processes one colour at a time (see [`Disjoint::add`]).
+    unsafe fn scatter_element<const NB: usize>(
         &self,
-        surface: &LoopSurface,
+        inputs: &Inputs,
         e: usize,
-        nt: usize,
-        order: Order,
         s: &Scratch,
-        grads: &[Disjoint],
-        hess: Disjoint,
-        elem_values: Disjoint,
+        out: &Outputs,
     ) {
-        let ctrl = surface.control_points(e);
+        let ctrl = inputs.surface.control_points(e);
+        let (n, nt, stride) = (ctrl.len(), inputs.terms.len(), NB * LANES);
         for t in 0..nt {
-            *elem_values.0.add(e * nt + t) = s.values[t];
+            *out.element_values.0.add(e * nt + t) = s.values[t];
         }
-        if order >= Order::Gradient {
+        if inputs.order >= Order::Gradient {
+            let g = s.gradient[..3 * nt * NB].as_flattened();
             for t in 0..nt {
                 for (a, &v) in ctrl.iter().enumerate() {
                     for r in 0..3 {
-                        grads[t].add(3 * v as usize + r, s.gradient[t][3 * a + r]);
+                        out.gradients[t].add(3 * v as usize + r, g[(3 * t + r) * stride + a]);
                     }
                 }
             }
         }
-        if order >= Order::Hessian {
+        if inputs.order >= Order::Hessian {
+            let k_rc = s.blocks[..COMPONENT_PAIRS.len() * n * NB].as_flattened();
+            // Entry (a r, b c) of the element Hessian for a ≤ b: K^{rc}_{ab}, or
+            // K^{cr}_{ba} for r > c; K^{rr} is read in its formed part (b ≥ a).
+            let entry = |r: usize, c: usize, a: usize, b: usize| {
+                let (p, row, col) = if r <= c {
+                    (component_pair(r, c), a, b)
+                } else {
+                    (component_pair(c, r), b, a)
+                };
+                k_rc[(p * n + row) * stride + col]
+            };
             let blocks = self.scatter.element(e);
+            let hess = out.hessian;
             let mut p = 0;
-            for a in 0..ctrl.len() {
-                for b in a..ctrl.len() {
+            for a in 0..n {
+                for b in a..n {
                     let (i, j, k) = (ctrl[a], ctrl[b], blocks[p]);
-                    let m = &s.blocks[p];
                     for c in 0..3 {
                         for r in 0..3 {
                             if i < j {
-                                hess.add(self.pattern.position(k, j, r, c), m[3 * r + c]);
+                                hess.add(self.pattern.position(k, j, r, c), entry(r, c, a, b));
                             } else if i > j {
-                                hess.add(self.pattern.position(k, i, r, c), m[3 * c + r]);
+                                hess.add(self.pattern.position(k, i, r, c), entry(c, r, a, b));
                             } else if r <= c {
-                                hess.add(self.pattern.position(k, j, r, c), m[3 * r + c]);
+                                hess.add(self.pattern.position(k, j, r, c), entry(r, c, a, b));
                             }
                         }
                     }
@@ -337,47 +481,71 @@ impl Assembler {
     }
 }
 
-/// Adds Σ_{k,l ∈ slots} N_{a,k} N_{b,l} H_{kl} to the element blocks (a ≤ b).
-#[inline]
-fn contract(
+/// `a b + c`, fused where the target has FMA (one rounding, half the instructions).
+#[inline(always)]
+fn fma(a: f64, b: f64, c: f64) -> f64 {
+    #[cfg(target_feature = "fma")]
+    {
+        a.mul_add(b, c)
+    }
+    #[cfg(not(target_feature = "fma"))]
+    {
+        a * b + c
+    }
+}
+
+/// The smallest range containing `a` and `b` (an empty range contains nothing).
+fn hull(a: &Range<usize>, b: &Range<usize>) -> Range<usize> {
+    match (a.is_empty(), b.is_empty()) {
+        (true, _) => b.clone(),
+        (_, true) => a.clone(),
+        _ => a.start.min(b.start)..a.end.max(b.end),
+    }
+}
+
+/// Adds one quadrature point's Σ_kl N_ak N_bl H_{3k+r, 3l+c} to K^{rc}_{ab} for the
+/// six component pairs r ≤ c, as two small matrix products per pair,
+/// `T^{rc} = H^{rc} N` (slots × control points) and `K^{rc} += Nᵀ T^{rc}` (the
+/// lanes with b ≥ a only, for r = c), with the control points b in SIMD lanes.
+/// Forming T for the 6 pairs instead of all 9 component combinations saves a third
+/// of the first product; `coupled[k]` bounds the slots l with H_kl ≠ 0.
+#[inline(always)]
+fn contract<const NB: usize>(
     h: &DensityDerivs,
     phi: &[[f64; 6]],
-    slots: Range<usize>,
-    partial: &mut [[[f64; 9]; 6]],
-    blocks: &mut [[f64; 9]],
+    basis: &[[Lane; NB]; SLOTS],
+    coupled: &[Range<usize>; SLOTS],
+    blocks: &mut [Lane],
 ) {
     let n = phi.len();
-    for (a, pa) in phi.iter().enumerate() {
-        let t = &mut partial[a];
-        for l in slots.clone() {
-            let mut m = [0.0; 9];
-            for k in slots.clone() {
-                let nk = pa[k];
-                if nk == 0.0 {
-                    continue;
-                }
-                for r in 0..3 {
-                    let row = &h.hessian[3 * k + r];
-                    for c in 0..3 {
-                        m[3 * r + c] += nk * row[3 * l + c];
+    for (p, &(r, c)) in COMPONENT_PAIRS.iter().enumerate() {
+        let mut partial = [[ZERO; NB]; SLOTS];
+        for (k, tk) in partial.iter_mut().enumerate() {
+            let hk = &h.hessian[3 * k + r];
+            // A local accumulator stays in registers over l.
+            let mut acc = [ZERO; NB];
+            for l in coupled[k].clone() {
+                let hkl = hk[3 * l + c];
+                for (aj, nj) in acc.iter_mut().zip(&basis[l]) {
+                    for i in 0..LANES {
+                        aj[i] = fma(hkl, nj[i], aj[i]);
                     }
                 }
             }
-            t[l] = m;
+            *tk = acc;
         }
-    }
-    let mut p = 0;
-    for a in 0..n {
-        for pb in &phi[a..] {
-            let blk = &mut blocks[p];
-            for l in slots.clone() {
-                let nl = pb[l];
-                let m = &partial[a][l];
-                for i in 0..9 {
-                    blk[i] += nl * m[i];
+        let k_rc = &mut blocks[p * n * NB..(p + 1) * n * NB];
+        for (a, (na, row)) in phi.iter().zip(k_rc.chunks_exact_mut(NB)).enumerate() {
+            let first = if r == c { a / LANES } else { 0 };
+            for (j, kj) in row.iter_mut().enumerate().skip(first) {
+                let mut acc = *kj;
+                for (nak, tk) in na.iter().zip(&partial) {
+                    for i in 0..LANES {
+                        acc[i] = fma(*nak, tk[j][i], acc[i]);
+                    }
                 }
+                *kj = acc;
             }
-            p += 1;
         }
     }
 }

@@ -114,6 +114,25 @@ impl DensityDerivs {
         }
     }
 
+    /// Resets what an accumulation of `order` writes for a density whose
+    /// [`Density::slots`] lie in `slots`: the value, the gradient and the Hessian
+    /// rows of `slots`. Much cheaper than [`Self::clear`] for few-slot terms, in
+    /// the assembly's innermost loop.
+    #[inline]
+    pub fn clear_slots(&mut self, order: Order, slots: Range<usize>) {
+        let dofs = 3 * slots.start..3 * slots.end;
+        self.value = 0.0;
+        if order >= Order::Gradient {
+            self.gradient = [0.0; JET_LEN];
+        }
+        if order >= Order::Hessian {
+            // Whole rows: fixed-size stores, cheaper than short variable-length fills.
+            for row in &mut self.hessian[dofs] {
+                *row = [0.0; JET_LEN];
+            }
+        }
+    }
+
     /// The 3-vector of the gradient belonging to slot `p`.
     pub fn gradient_slot(&self, p: usize) -> Vector3<f64> {
         Vector3::from_column_slice(&self.gradient[3 * p..3 * p + 3])
