@@ -15,11 +15,46 @@
 //! ```
 //! where k, l run over the jet slots (x, a1, a2, a11, a12, a22) and N_{I,k} is the
 //! matching basis jet entry. The density Hessians are summed per quadrature point
-//! before the (costly) contraction with the basis, which is done once, on the union
-//! of the slots the terms use. Elements are processed colour by colour
-//! ([`coloring`]) in parallel with rayon; each writes only its own entries, so the
-//! result does not depend on the number of threads. Workspaces are allocated once
-//! ([`Assembler::workspace`]); an assembly allocates only rayon's per-split scratch.
+//! before the (costly) contraction with the basis, which is done once per point; a
+//! term with c_t = 0 is not in that sum and is evaluated to first order only.
+//!
+//! # The element kernel
+//! The contraction dominates the cost (about 6,000 multiply-adds per point of a
+//! regular element), so it is shaped for SIMD rather than written block by block:
+//! - Per component pair r ≤ c (six of them; r > c follows from the symmetry of the
+//!   density Hessian, K^{cr} = (K^{rc})ᵀ) it is two small matrix products,
+//!   `T^{rc} = H^{rc} N` and `K^{rc} += Nᵀ T^{rc}`, where H^{rc}_{kl} = H_{3k+r,3l+c}
+//!   is 6 × 6 and N the 6 × n basis jet of the n control points. Only the upper part
+//!   of K^{rr} is formed.
+//! - Control points sit in lanes of 4 (padded with zero basis functions), and the
+//!   kernel is instantiated per number of lane blocks (`KERNELS`), so every inner
+//!   loop has a fixed trip count and stays in vector registers.
+//! - Slot blocks of H that no term couples are skipped: the terms' slot squares
+//!   leave x–a_αβ zero (the volume alone sees x).
+//! - Multiply-adds are fused where the target has FMA (`.cargo/config.toml` builds
+//!   for the native CPU); that changes round-off only, never the thread
+//!   independence below.
+//!
+//! This needs about 4/5 of the multiplications of forming each 3×3 block K_ab
+//! (a ≤ b) slot by slot; most of the gain is from vectorization. The tests
+//! compare it with a direct, entry-by-entry contraction (`tests/assembly.rs`).
+//!
+//! # Parallel scatter and determinism
+//! Elements are grouped into compact chunks of 128 neighbouring elements
+//! ([`coloring::chunks`]), and chunks are coloured so that no two chunks of a colour
+//! share a control point ([`coloring::color_chunks`]). Colours run one after the
+//! other; the chunks of a colour run in parallel with rayon, each chunk's elements
+//! in a fixed order by one task, writing without locks into entries no other task
+//! of the colour touches. Every entry therefore receives its contributions in an
+//! order fixed by the mesh alone, and results are bit-identical for any number of
+//! threads (tested for 1 and 2). Chunks rather than single elements are coloured
+//! for locality: consecutive elements of a chunk share most control points, so the
+//! Hessian columns they add into stay in cache, whereas the elements of one
+//! element colour are spread over the whole mesh. The global numbering is not
+//! changed.
+//!
+//! Workspaces are allocated once ([`Assembler::workspace`]); an assembly allocates
+//! only rayon's per-split scratch and one pointer per term.
 
 pub mod coloring;
 pub mod pattern;
@@ -142,6 +177,8 @@ struct Scratch {
 /// A pointer that rayon tasks may share because the colouring makes their writes disjoint.
 #[derive(Clone, Copy)]
 struct Disjoint(*mut f64);
+// SAFETY: the pointer is only dereferenced through `Disjoint::add` (and the element
+// values' per-element store), whose callers write disjoint indices per colour.
 unsafe impl Send for Disjoint {}
 unsafe impl Sync for Disjoint {}
 
