@@ -1,6 +1,7 @@
 //! Assembled energies: gradients and Hessians against finite differences for every
 //! term (fluid and solid, regular and extraordinary elements), invariances, the
-//! analytic uniform stretch of the membrane, and thread-count independence.
+//! analytic uniform stretch of the membrane (thread-count independence and the
+//! kernel's reference comparison: tests/assembly_kernel.rs).
 
 mod common;
 
@@ -235,32 +236,4 @@ fn area_and_volume_terms_agree_with_the_geometry_integrals() {
     let g = SurfaceIntegrals::of(&v.surface, &x).unwrap();
     assert!((e.fluid_area + e.solid_area - g.area).abs() < 1e-12 * g.area);
     assert!((e.volume - g.volume).abs() < 1e-12 * g.volume);
-}
-
-#[test]
-fn assembly_is_identical_for_one_and_two_threads() {
-    let v = composite(3, 0.15, 1e-2);
-    let x = displaced(&v.mesh.vertices, 0.02, 12);
-    let coef: Vec<f64> = (0..v.terms.len()).map(|t| 1.0 + t as f64).collect();
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut ws = v.workspace();
-            v.assemble(&x, &coef, Order::Hessian, &mut ws);
-            ws
-        })
-    };
-    let (a, b) = (run(1), run(2));
-    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert!(
-        bits(&a.hessian) == bits(&b.hessian),
-        "Hessian differs between 1 and 2 threads"
-    );
-    for t in 0..coef.len() {
-        assert!(bits(&a.gradients[t]) == bits(&b.gradients[t]));
-        assert_eq!(a.values[t].to_bits(), b.values[t].to_bits());
-    }
 }
