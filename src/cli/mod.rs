@@ -14,6 +14,7 @@ mod energy;
 mod geometry;
 mod mesh;
 mod report;
+mod solve;
 mod validate;
 
 use clap::{Args, Parser, Subcommand};
@@ -25,6 +26,7 @@ use vesicle::error::Result;
 use vesicle::mesh::{read_mesh, SolidDomain, TriMesh};
 use vesicle::model::Parameters;
 use vesicle::model::{check_solid_fraction, flat_cap_start};
+use vesicle::solve::newton::Failure;
 use vesicle::subdivision::TriangleRule;
 
 /// Exit code of every failure: clap uses 2 for usage errors, and a wrong value is one.
@@ -53,21 +55,51 @@ enum Command {
     Geometry(geometry::GeometryArgs),
     /// Energies (reduced by 8πB_f) of a vesicle at the shape of a control mesh.
     Energy(energy::EnergyArgs),
+    /// Equilibrium shape (Newton-KKT) at a reduced volume v̄, from an ellipsoid or,
+    /// with a solid, from the flat-cap shape.
+    Solve(solve::SolveArgs),
     /// Run the validation studies and write validation/RESULTS.md.
     Validate(validate::ValidateArgs),
+}
+
+/// Why a subcommand failed: a user error of the library, or an equilibrium solve that
+/// did not converge (kept apart because a [`Failure`] is not an input mistake, but must
+/// reach the user the same way: `error: ...`, exit code 2, never a report).
+#[derive(Debug, thiserror::Error)]
+pub enum CommandError {
+    #[error(transparent)]
+    Input(#[from] vesicle::error::Error),
+    #[error("the Newton solve did not converge: {failure} (last relative residual {last_residual:e})")]
+    NotConverged {
+        failure: Box<Failure>,
+        last_residual: f64,
+    },
+}
+
+impl From<Failure> for CommandError {
+    fn from(failure: Failure) -> Self {
+        // Not every reason carries a residual (a failed factorization does not), but the
+        // history always ends with the last iterate's.
+        let last_residual = failure.history.last().map_or(f64::NAN, |h| h.residual);
+        CommandError::NotConverged {
+            failure: Box::new(failure),
+            last_residual,
+        }
+    }
 }
 
 /// Runs the command line of this process and returns its exit code.
 pub fn run() -> ExitCode {
     // `parse` prints clap's own usage errors and exits with its code (2), or 0 for --help.
     let cli = Cli::parse();
-    let report = match &cli.command {
-        Command::Mesh(command) => mesh::run(command),
-        Command::Geometry(args) => geometry::run(args),
-        Command::Energy(args) => energy::run(args),
-        Command::Validate(args) => validate::run(args),
+    let report: std::result::Result<Report, CommandError> = match &cli.command {
+        Command::Mesh(command) => mesh::run(command).map_err(Into::into),
+        Command::Geometry(args) => geometry::run(args).map_err(Into::into),
+        Command::Energy(args) => energy::run(args).map_err(Into::into),
+        Command::Solve(args) => solve::run(args),
+        Command::Validate(args) => validate::run(args).map_err(Into::into),
     };
-    match report.and_then(|r| r.print(cli.json)) {
+    match report.and_then(|r| Ok(r.print(cli.json)?)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             // Nothing sensible is left to do if stderr itself is gone.
