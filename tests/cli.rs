@@ -498,3 +498,116 @@ fn derivative_check_of_the_assembled_terms() {
         .iter()
         .any(|t| t["name"] == "strain"));
 }
+
+// ------------------------------------------------------------------ solve
+
+#[test]
+fn solve_a_fluid_prolate_to_the_axisymmetric_reference() {
+    let s = json(&[
+        "solve",
+        "--mesh",
+        "meshes/icosphere-3.off",
+        "--vbar",
+        "0.9",
+        "--json",
+    ]);
+    assert_eq!(s["converged"], Value::Bool(true), "{s}");
+    assert_eq!(s["init"], "prolate");
+    assert_eq!(s["stable"], Value::Bool(true), "{s}");
+    assert_eq!(number(&s, "n_neg"), 0.0);
+    let vbar = number(&s, "vbar");
+    assert!((vbar - 0.9).abs() < 1e-9, "vbar = {vbar}");
+    assert!(number(&s, "residual") < 1e-9, "{s}");
+    let (_, prolate, _) = vesicle::validation::axisymmetric::REFERENCE_TABLE
+        .iter()
+        .find(|(v, _, _)| *v == 0.9)
+        .expect("v̄ = 0.9 is tabulated");
+    let energy = number(&s, "energy");
+    assert!(
+        (energy - prolate[0]).abs() < 2e-3,
+        "Ē = {energy} vs {}",
+        prolate[0]
+    );
+    // Scale invariance of the bending energy: 2γ̄ = P̄v̄ at any equilibrium.
+    let (gamma, pressure) = (number(&s, "tension"), number(&s, "pressure"));
+    let identity = (2.0 * gamma - pressure * vbar).abs() / (2.0 * gamma).abs();
+    assert!(
+        identity < 1e-2,
+        "2γ̄ = {} vs P̄v̄ = {}",
+        2.0 * gamma,
+        pressure * vbar
+    );
+    assert!(s["strain_tension"].is_null() && s["solid_area_fraction"].is_null());
+    assert!(s["residual_history"]
+        .as_array()
+        .is_some_and(|h| h.len() > 1));
+    assert!(number(&s["timings"], "total_s") > 0.0);
+    assert_eq!(number(&s, "vertices"), 642.0);
+}
+
+#[test]
+fn solve_rejects_bad_inputs() {
+    let mesh = "meshes/icosphere-3.off";
+    for vbar in ["1.5", "0", "-0.2"] {
+        fails_with(
+            &["solve", "--mesh", mesh, "--vbar", vbar],
+            &["vbar", "(0, 1]"],
+        );
+    }
+    fails_with(
+        &[
+            "solve",
+            "--mesh",
+            mesh,
+            "--vbar",
+            "0.9",
+            "--solid-fraction",
+            "0.15",
+            "--init",
+            "oblate",
+        ],
+        &["init", "oblate"],
+    );
+    fails_with(
+        &[
+            "solve", "--mesh", mesh, "--vbar", "0.9", "--init", "flat-cap",
+        ],
+        &["init", "solid-fraction"],
+    );
+    fails_with(
+        &[
+            "solve", "--mesh", mesh, "--vbar", "0.9", "--init", "oblate", "--aspect", "1.2",
+        ],
+        &["aspect"],
+    );
+    fails_with(&["solve", "--vbar", "0.9"], &["--mesh"]);
+    fails_with(
+        &[
+            "solve",
+            "--mesh",
+            "meshes/no-such-mesh.off",
+            "--vbar",
+            "0.9",
+        ],
+        &["no-such-mesh.off"],
+    );
+}
+
+#[test]
+fn a_solve_that_does_not_converge_is_an_error() {
+    let args = [
+        "solve",
+        "--mesh",
+        "meshes/icosphere-3.off",
+        "--vbar",
+        "0.9",
+        "--max-iterations",
+        "1",
+        "--json",
+    ];
+    fails_with(&args, &["Newton", "relative residual"]);
+    assert!(
+        vesicle(&args).stdout.is_empty(),
+        "a failure prints no report"
+    );
+}

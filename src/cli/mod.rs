@@ -69,7 +69,9 @@ enum Command {
 pub enum CommandError {
     #[error(transparent)]
     Input(#[from] vesicle::error::Error),
-    #[error("the Newton solve did not converge: {failure} (last relative residual {last_residual:e})")]
+    #[error(
+        "the Newton solve did not converge: {failure} (last relative residual {last_residual:e})"
+    )]
     NotConverged {
         failure: Box<Failure>,
         last_residual: f64,

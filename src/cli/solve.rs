@@ -9,10 +9,11 @@
 //! Initial shapes (`--init`): a fluid starts from the unit-sphere control mesh scaled
 //! to a volume-preserving ellipsoid (`prolate`, `oblate`) or from the mesh as given
 //! (`sphere`); a composite vesicle only from its flat-cap shape, the one state whose
-//! solid is its own stress-free reference. A fluid is solved directly: from an
-//! ellipsoid the globalized Newton reaches v̄ without help (examples/fluid.rs). The
-//! flat cap is usually far from the target volume, so a composite is driven there by
-//! the target ramp [`NewtonSolver::solve_to`].
+//! solid is its own stress-free reference. Both are solved directly
+//! ([`NewtonSolver::solve`]): its globalization reaches v̄ without help, while the
+//! target ramp [`NewtonSolver::solve_to`] failed where the direct solve converged
+//! (level 3, Φ = 0.15, t̄ = 1e-2, v̄ = 0.9: the ramp's final solve stalls at a relative
+//! residual of 0.5; the direct solve converges in 39 iterations).
 //!
 //! A solve that does not converge is an error (`error: ...`, exit code 2) naming the
 //! stage, the reason and the last residual; nothing is reported as a solution then.
@@ -26,7 +27,6 @@ use vesicle::error::{check_open_range, Error};
 use vesicle::mesh::TriMesh;
 use vesicle::model::Vesicle;
 use vesicle::solve::newton::{NewtonSettings, NewtonSolver, Targets};
-use vesicle::solve::Ramp;
 
 /// Default aspect ratios (height over diameter) of the ellipsoidal starts.
 const PROLATE_ASPECT: f64 = 1.5;
@@ -173,10 +173,7 @@ pub fn run(args: &SolveArgs) -> Result<Report, CommandError> {
         fluid_area: vesicle.fluid_area_target,
         volume: vbar * 4.0 * PI * reduced.radius.powi(3) / 3.0,
     };
-    let eq = match vesicle.solid {
-        Some(_) => solver.solve_to(start, targets, Ramp::default()),
-        None => solver.solve(start, targets),
-    }?;
+    let eq = solver.solve(start, targets)?;
     let total_s = t_total.elapsed().as_secs_f64();
 
     let e = &eq.energies;
@@ -229,7 +226,6 @@ pub fn run(args: &SolveArgs) -> Result<Report, CommandError> {
         reduced.energy(eq.stabilization_energy),
     )?;
     report.put("anchor_levels", eq.anchor_levels)?;
-    report.put("ramp_steps", eq.ramp_steps)?;
     report.put("escapes", eq.escapes)?;
     report.put(
         "smaller_theta_failure",
