@@ -1,5 +1,4 @@
 //! Fluid ellipsoid (ASPECT > 1 prolate, < 1 oblate) driven to VBAR: LEVEL, RAMP=1.
-use nalgebra::Vector3;
 use vesicle::geometry::SurfaceIntegrals;
 use vesicle::mesh::icosphere;
 use vesicle::model::{Parameters, Vesicle};
@@ -17,15 +16,7 @@ fn main() {
     let level: u32 = env("LEVEL", 3);
     let aspect: f64 = env("ASPECT", 1.5);
     let vbar: f64 = env("VBAR", 0.8);
-    let sphere = icosphere(level).unwrap();
-    let s = aspect.sqrt();
-    let ell = sphere.with_vertices(
-        sphere
-            .vertices
-            .iter()
-            .map(|p| Vector3::new(p.x / s, p.y / s, p.z * aspect))
-            .collect(),
-    );
+    let ell = icosphere(level).unwrap().ellipsoid(aspect);
     let v = Vesicle::new(&ell, Parameters::default()).unwrap();
     let g = SurfaceIntegrals::of(&v.surface, &ell.vertices).unwrap();
     println!("start vbar {:.5}", g.reduced_volume());

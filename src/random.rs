@@ -7,7 +7,9 @@ use nalgebra::Vector3;
 pub struct SplitMix(pub u64);
 
 impl SplitMix {
-    /// Uniform in [−1, 1).
+    /// Uniform in [−1, 1). (Not an `Iterator`: the stream never ends and every caller
+    /// wants a bare f64.)
+    #[allow(clippy::should_implement_trait)]
     pub fn next(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;

@@ -176,15 +176,7 @@ pub fn fluid_branches(levels: &[u32], vbars: &[f64]) -> Result<Section> {
         for &vbar in vbars {
             let reference = axisymmetric::solve(branch, vbar, 48).ok();
             for &level in levels {
-                let sphere = icosphere(level)?;
-                let s = f64::sqrt(aspect);
-                let ell = sphere.with_vertices(
-                    sphere
-                        .vertices
-                        .iter()
-                        .map(|p| Vector3::new(p.x / s, p.y / s, p.z * aspect))
-                        .collect(),
-                );
+                let ell = icosphere(level)?.ellipsoid(aspect);
                 let v = Vesicle::new(&ell, Parameters::default())?;
                 let t = Instant::now();
                 // The oblate branch is unstable above v̄ ≈ 0.65 (a saddle the minimizer

@@ -209,8 +209,8 @@ fn element_evaluation_agrees_with_global_subdivision() {
             let (pv, pw, s) = child_to_parent(child, v, w);
             let jp = jet_at(&coarse, f, pv, pw);
             let scale = [1.0, s, s, s * s, s * s, s * s];
-            for k in 0..6 {
-                let d = (jc.vec(k) - scale[k] * jp.vec(k)).norm();
+            for (k, sk) in scale.iter().enumerate() {
+                let d = (jc.vec(k) - *sk * jp.vec(k)).norm();
                 assert!(
                     d < 1e-11 * (1.0 + jc.vec(k).norm()),
                     "face {f} child {child} slot {k}: {d:e}"

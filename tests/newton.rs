@@ -6,23 +6,13 @@
 mod common;
 
 use common::icosphere;
-use nalgebra::Vector3;
 use std::f64::consts::PI;
 use vesicle::geometry::SurfaceIntegrals;
 use vesicle::model::{Parameters, Vesicle};
 use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets};
 
 fn ellipsoid(level: u32, aspect: f64) -> Vesicle {
-    let sphere = icosphere(level);
-    let s = aspect.sqrt();
-    let ell = sphere.with_vertices(
-        sphere
-            .vertices
-            .iter()
-            .map(|p| Vector3::new(p.x / s, p.y / s, p.z * aspect))
-            .collect(),
-    );
-    Vesicle::new(&ell, Parameters::default()).unwrap()
+    Vesicle::new(&icosphere(level).ellipsoid(aspect), Parameters::default()).unwrap()
 }
 
 /// r_{k+1} ≤ C r_k² over the last three residuals of the final level, for the

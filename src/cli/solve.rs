@@ -20,11 +20,9 @@
 
 use super::{shown, CommandError, MeshInput, ParameterInput, Report};
 use clap::{Args, ValueEnum};
-use nalgebra::Vector3;
 use std::f64::consts::PI;
 use std::time::Instant;
 use vesicle::error::{check_open_range, Error};
-use vesicle::mesh::TriMesh;
 use vesicle::model::Vesicle;
 use vesicle::solve::newton::{NewtonSettings, NewtonSolver, Targets};
 
@@ -131,17 +129,6 @@ fn checked_init(args: &SolveArgs, solid: bool) -> Result<(Init, Option<f64>), Er
     Ok((init, aspect))
 }
 
-/// The mesh scaled to the volume-preserving ellipsoid of height/diameter `aspect`.
-fn ellipsoid(mesh: &TriMesh, aspect: f64) -> TriMesh {
-    let s = aspect.sqrt();
-    mesh.with_vertices(
-        mesh.vertices
-            .iter()
-            .map(|p| Vector3::new(p.x / s, p.y / s, p.z * aspect))
-            .collect(),
-    )
-}
-
 pub fn run(args: &SolveArgs) -> Result<Report, CommandError> {
     // Cheap checks first, so that a typo fails before the mesh is read.
     let parameters = args.parameters.parameters()?;
@@ -156,7 +143,7 @@ pub fn run(args: &SolveArgs) -> Result<Report, CommandError> {
     let t_total = Instant::now();
     // Vesicle::new makes the flat cap of a composite itself; a fluid takes its shape
     // (and so its area target and R) from the mesh it is given.
-    let shape = aspect.map_or_else(|| mesh.clone(), |a| ellipsoid(&mesh, a));
+    let shape = aspect.map_or_else(|| mesh.clone(), |a| mesh.ellipsoid(a));
     let vesicle = Vesicle::new(&shape, parameters)?;
     let reduced = vesicle.reduced;
     let settings = NewtonSettings {

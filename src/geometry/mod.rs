@@ -102,7 +102,8 @@ impl SurfacePoint {
         let a2 = j.vec(slot::A2);
         let c = a1.cross(&a2);
         let area_element = c.norm();
-        if !(area_element > 0.0) || !area_element.is_finite() {
+        // Written to reject NaN as well as zero and infinity.
+        if area_element.is_nan() || area_element <= 0.0 || area_element.is_infinite() {
             return Err(GeometryError::Degenerate { area_element });
         }
         let normal = c / area_element;

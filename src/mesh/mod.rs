@@ -113,6 +113,19 @@ impl TriMesh {
             .sum()
     }
 
+    /// The mesh stretched to the volume-preserving ellipsoid of height/diameter ratio
+    /// `aspect` along z (x, y scaled by 1/√aspect, z by aspect): > 1 prolate, < 1
+    /// oblate starts of a solve.
+    pub fn ellipsoid(&self, aspect: f64) -> Self {
+        let s = aspect.sqrt();
+        self.with_vertices(
+            self.vertices
+                .iter()
+                .map(|p| Vector3::new(p.x / s, p.y / s, p.z * aspect))
+                .collect(),
+        )
+    }
+
     /// Replaces the vertex positions (same connectivity).
     pub fn with_vertices(&self, vertices: Vec<Vector3<f64>>) -> Self {
         assert_eq!(vertices.len(), self.vertices.len());

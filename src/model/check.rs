@@ -6,6 +6,7 @@
 //!   at steps h and h/2 (error O(h⁴));
 //! - Hessian: `∇²F_t d` against `(∇F_t(x + hd) − ∇F_t(x − hd)) / 2h`, compared as
 //!   vectors in the Euclidean norm.
+//!
 //! Central differences have truncation error O(h²) ≈ 1e-10 relative here (O(h⁴)
 //! after extrapolation) and round-off ≈ ε/h ≈ 1e-11, so exact derivatives give
 //! errors near 1e-9 and a wrong term shows up many orders above. The gradient error is

@@ -9,6 +9,7 @@
 //!   reference metric `G` of the flat reference configuration at each quadrature point;
 //! - [`AreaOf`]: the area of the fluid (constraint) or of the solid (output);
 //! - [`EnclosedVolume`]: `⅓ ∮ x·n dA`.
+//!
 //! A pure-fluid vesicle has no [`SolidPart`] and builds no solid data at all.
 //!
 //! Units: lengths in units of the control mesh, `B_f = 1`. Reduced quantities are
@@ -63,7 +64,7 @@ impl SolidPart {
                 let (a1, a2) = (j.vec(1), j.vec(2));
                 let g = [a1.dot(&a1), a1.dot(&a2), a2.dot(&a2)];
                 let det = a1.cross(&a2).norm_squared();
-                if !(det > 0.0) {
+                if det.is_nan() || det <= 0.0 {
                     return Err(GeometryError::Degenerate {
                         area_element: det.sqrt(),
                     });
