@@ -93,7 +93,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         start.elapsed().as_secs_f64()
     )
     .ok();
-    writeln!(md, "Benchmarks of assembly speed are separate: `cargo bench --bench assembly` (see the Assembly section below when present).\n").ok();
+    writeln!(md, "Assembly speed is benchmarked separately: `cargo bench --bench assembly`, results in validation/ASSEMBLY.md.\n").ok();
     for s in &studies {
         writeln!(
             md,
