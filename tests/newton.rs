@@ -127,6 +127,14 @@ fn fluid_prolate_converges_quadratically_to_an_exact_normal_equilibrium() {
     assert!(eq.stable(), "the prolate is the stable branch near v̄ = 1");
 }
 
+/// Largest |z| and largest distance from the z axis of the control points.
+fn half_height_and_radius(eq: &Equilibrium) -> (f64, f64) {
+    let x = &eq.state.x;
+    let z = x.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
+    let r = x.iter().map(|p| p.x.hypot(p.y)).fold(0.0, f64::max);
+    (z, r)
+}
+
 #[test]
 fn fluid_prolate_driven_to_a_distant_reduced_volume() {
     // Aspect 1.5 starts at v̄ ≈ 0.93; v̄ = 0.8 is a 14% change of V0.
@@ -134,9 +142,7 @@ fn fluid_prolate_driven_to_a_distant_reduced_volume() {
     assert_converged(&eq);
     assert_scale_identity(&v, &eq);
     assert!(eq.stable(), "n_neg = {}", eq.n_neg);
-    let x = &eq.state.x;
-    let z = x.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
-    let r = x.iter().map(|p| p.x.hypot(p.y)).fold(0.0, f64::max);
+    let (z, r) = half_height_and_radius(&eq);
     assert!(z > 2.0 * r, "prolate: half-length {z} vs radius {r}");
 }
 
@@ -146,9 +152,7 @@ fn fluid_oblate_driven_to_a_distant_reduced_volume() {
     assert_converged(&eq);
     assert_scale_identity(&v, &eq);
     assert!(eq.stable(), "n_neg = {}", eq.n_neg);
-    let x = &eq.state.x;
-    let z = x.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
-    let r = x.iter().map(|p| p.x.hypot(p.y)).fold(0.0, f64::max);
+    let (z, r) = half_height_and_radius(&eq);
     assert!(z < 0.5 * r, "oblate: half-thickness {z} vs radius {r}");
 }
 

@@ -5,23 +5,14 @@
 //! item's elements in a fixed order) whatever the number of threads: results are
 //! bit-identical for 1 and 2 threads.
 //!
-//! The items are single elements ([`color_elements`]) or compact chunks of elements
-//! ([`chunks`], [`color_chunks`]); the assembler uses chunks: consecutive elements
-//! of a chunk share most of their control points, so the Hessian columns they add
-//! into stay in cache, while the elements of one colour of [`color_elements`] are
-//! spread over the whole mesh by construction (each pass over a colour sweeps the
-//! whole Hessian).
+//! The items are compact chunks of elements ([`chunks`], [`color_chunks`]) rather
+//! than single elements: consecutive elements of a chunk share most of their control
+//! points, so the Hessian columns they add into stay in cache, whereas the elements
+//! of one colour of an element-wise colouring are spread over the whole mesh by
+//! construction (each pass over a colour would sweep the whole Hessian).
 
 use crate::subdivision::LoopSurface;
 use std::collections::VecDeque;
-
-/// Element lists, one per colour, each sorted.
-pub fn color_elements(surface: &LoopSurface) -> Vec<Vec<u32>> {
-    let items: Vec<&[u32]> = (0..surface.n_elements())
-        .map(|e| surface.control_points(e))
-        .collect();
-    greedy(surface.n_vertices(), &items)
-}
 
 /// The elements in chunks of about `size`, grown breadth-first over elements that
 /// share a vertex from the lowest unassigned element; within a chunk in the order

@@ -7,8 +7,9 @@
 //!   `B_s = β B_f` on solid elements;
 //! - [`Membrane`]: St Venant–Kirchhoff strain energy on solid elements, against the
 //!   reference metric `G` of the flat reference configuration at each quadrature point;
-//! - [`AreaOf`]: the area of the fluid (constraint) or of the solid (output);
-//! - [`EnclosedVolume`]: `⅓ ∮ x·n dA`.
+//! - [`Placed`] area ([`area_of`]): the area of the fluid (constraint) or of the
+//!   solid (output);
+//! - [`Placed`] volume ([`enclosed_volume`]): `⅓ ∮ x·n dA`.
 //!
 //! A pure-fluid vesicle has no [`SolidPart`] and builds no solid data at all.
 //!
@@ -152,22 +153,45 @@ impl Integrand for Membrane {
     }
 }
 
-/// Area of the elements whose solid flag equals `solid` (all elements without a
-/// solid part).
-pub struct AreaOf {
-    pub mask: Option<Arc<SolidPart>>,
-    pub solid: bool,
+/// Which elements a [`Placed`] density covers.
+pub enum Cover {
+    All,
+    /// The elements whose solid flag equals the given value.
+    Part(Arc<SolidPart>, bool),
 }
 
-impl Integrand for AreaOf {
+/// A density without per-element data on a set of elements: the fluid area (the
+/// constraint), the solid area (output) and the enclosed volume `⅓ ∮ x·n dA`.
+pub struct Placed<D> {
+    pub density: D,
+    pub cover: Cover,
+}
+
+/// The area of the fluid (all elements for a pure fluid) or of the solid.
+pub fn area_of(solid: Option<&Arc<SolidPart>>, of_solid: bool) -> Placed<Area> {
+    Placed {
+        density: Area,
+        cover: solid.map_or(Cover::All, |s| Cover::Part(s.clone(), of_solid)),
+    }
+}
+
+/// The enclosed volume.
+pub fn enclosed_volume() -> Placed<Volume> {
+    Placed {
+        density: Volume,
+        cover: Cover::All,
+    }
+}
+
+impl<D: Density + Sync> Integrand for Placed<D> {
     fn covers(&self, e: usize) -> bool {
-        match &self.mask {
-            Some(part) => part.is_solid[e] == self.solid,
-            None => !self.solid,
+        match &self.cover {
+            Cover::All => true,
+            Cover::Part(part, solid) => part.is_solid[e] == *solid,
         }
     }
     fn slots(&self) -> Range<usize> {
-        Area.slots()
+        self.density.slots()
     }
     #[inline]
     fn accumulate(
@@ -179,31 +203,7 @@ impl Integrand for AreaOf {
         scale: f64,
         out: &mut DensityDerivs,
     ) {
-        Area.accumulate(jet, order, scale, out)
-    }
-}
-
-/// Enclosed volume `⅓ ∮ x·n dA`.
-pub struct EnclosedVolume;
-
-impl Integrand for EnclosedVolume {
-    fn covers(&self, _e: usize) -> bool {
-        true
-    }
-    fn slots(&self) -> Range<usize> {
-        Volume.slots()
-    }
-    #[inline]
-    fn accumulate(
-        &self,
-        _e: usize,
-        _q: usize,
-        jet: &Jet,
-        order: Order,
-        scale: f64,
-        out: &mut DensityDerivs,
-    ) {
-        Volume.accumulate(jet, order, scale, out)
+        self.density.accumulate(jet, order, scale, out)
     }
 }
 

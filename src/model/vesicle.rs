@@ -17,7 +17,7 @@
 //! Moduli: `B_f = 1`, `B_s = β`, `Y = B_s/(t̄ R)²` with `R = sqrt((A_f0 + A_s0)/4π)`,
 //! spontaneous curvature `c0 = c̄0 / R` (on fluid and solid alike).
 
-use super::{AreaOf, Bending, EnclosedVolume, Membrane, Reduced, SolidPart};
+use super::{area_of, enclosed_volume, Bending, Membrane, Reduced, SolidPart};
 use crate::assembly::{Assembler, Assembly, Integrand};
 use crate::energy::{Helfrich, Order, SvkMaterial};
 use crate::error::{check_open_range, Error, Result};
@@ -188,17 +188,11 @@ impl Vesicle {
                 solid: s.clone(),
             }))
         });
-        let fluid_area = push(Box::new(AreaOf {
-            mask: solid.clone(),
-            solid: false,
-        }));
-        let solid_area = solid.as_ref().map(|s| {
-            push(Box::new(AreaOf {
-                mask: Some(s.clone()),
-                solid: true,
-            }))
-        });
-        let volume = push(Box::new(EnclosedVolume));
+        let fluid_area = push(Box::new(area_of(solid.as_ref(), false)));
+        let solid_area = solid
+            .as_ref()
+            .map(|s| push(Box::new(area_of(Some(s), true))));
+        let volume = push(Box::new(enclosed_volume()));
         Ok(Vesicle {
             parameters,
             mesh,
