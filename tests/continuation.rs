@@ -4,7 +4,7 @@
 
 use vesicle::continuation::bordered::BorderedSystem;
 use vesicle::continuation::samples::{
-    bratu_fold, Bratu, Dense, Fold, Pitchfork, SplitPair, Transcritical,
+    bratu_fold, Bratu, Dense, Fold, Pitchfork, SplitPair, Spurious, Transcritical,
 };
 use vesicle::continuation::{
     AcceptedState, Continuation, ContinuationError, ContinuationProblem, Flow, InertiaInfo,
@@ -128,6 +128,74 @@ fn pitchfork_is_located_and_both_sides_of_the_new_branch_followed() {
             // The supercritical branch is stable.
             assert_eq!(state.n_neg, Some(0));
         }
+    }
+}
+
+/// A problem whose factorization counts a spurious mode (as the vesicle's stabilized
+/// K does) but which supplies its true stability: only the real pitchfork is found,
+/// located on the true spectrum, with the true null vector, and switching works.
+/// Without the problem's own stability the spurious change would be reported.
+#[test]
+fn branch_points_are_found_on_the_problems_own_stability() {
+    let sample = Pitchfork { bend: 0.3 };
+    let lambda_bp = sample.branch_point();
+    let s = Settings {
+        lambda_max: 2.0,
+        ..settings()
+    };
+    let spurious_at = 0.41;
+    let mut blind = Spurious {
+        dense: Dense::new(Pitchfork { bend: 0.3 }),
+        spurious_at,
+        own_stability: false,
+    };
+    let t = trace(&mut blind, s, &[0.0, 0.0], 0.0);
+    assert!(
+        t.branch_points
+            .iter()
+            .any(|p| (p.lambda - spurious_at).abs() < 0.05),
+        "the spurious count change is seen without the problem's stability"
+    );
+
+    let mut problem = Spurious {
+        dense: Dense::new(Pitchfork { bend: 0.3 }),
+        spurious_at,
+        own_stability: true,
+    };
+    let t = trace(&mut problem, s, &[0.0, 0.0], 0.0);
+    assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
+    let bp = &t.branch_points[0];
+    assert!(bp.located);
+    assert!(
+        (bp.lambda - lambda_bp).abs() < 1e-6,
+        "branch point at λ = {}, exact {lambda_bp}",
+        bp.lambda
+    );
+    assert_eq!((bp.n_neg_before, bp.n_neg_after), (Some(0), Some(1)));
+    let phi = &bp.null_vectors[0];
+    assert!(phi.vector[0].abs() < 1e-6 && (phi.vector[1] - 1.0).abs() < 1e-9);
+    assert!(phi.rayleigh.abs() < 1e-5, "eigenvalue {}", phi.rayleigh);
+    // The summary's counts are the true ones on both sides of the spurious λ_s.
+    for state in &t.states {
+        let expected = usize::from(sample.p(state.lambda) > 1.0);
+        assert_eq!(state.n_neg, Some(expected), "at λ = {}", state.lambda);
+    }
+    let mut engine = Continuation::new(&mut problem, s).unwrap();
+    let branch = engine
+        .switch_branch(
+            bp,
+            SwitchDirection::NullVector { index: 0 },
+            Sign::Plus,
+            0.05,
+            quiet,
+        )
+        .unwrap();
+    assert!(branch.states.len() > 5);
+    assert!(branch.branch_points.is_empty());
+    for (state, u) in branch.states.iter().zip(&branch.solutions) {
+        let [a, b] = sample.secondary(state.lambda);
+        assert!((u[0] - a).abs() < 1e-8 && (u[1] - b).abs() < 1e-8);
+        assert_eq!(state.n_neg, Some(0));
     }
 }
 

@@ -40,12 +40,14 @@ fn prolate_trace_from_097_to_085_agrees_with_direct_solves() {
     assert!(accepted >= 3, "{summary}");
     assert_eq!(number(&summary, "states") as usize, accepted + 1);
     assert_eq!(summary["folds"].as_array().unwrap().len(), 0, "{summary}");
-    // The stabilized KKT count may cross at tangential modes of the weakly stabilized
-    // fluid (θ = 1e-4); the physical count does not change on this stable branch.
-    for p in summary["branch_points"].as_array().unwrap() {
-        assert_eq!(p["physical_n_neg_before"], 0, "{p}");
-        assert_eq!(p["physical_n_neg_after"], 0, "{p}");
-    }
+    // Branch points are detected on the physical count, which does not change on this
+    // stable branch (the stabilized KKT count crosses at tangential modes of the
+    // weakly stabilized fluid, θ = 1e-4, and must not be reported).
+    assert_eq!(
+        summary["branch_points"].as_array().unwrap().len(),
+        0,
+        "{summary}"
+    );
     assert!(number(&summary, "wall_s") > 0.0);
 
     let file = RunFile::open(&run).unwrap();
@@ -145,4 +147,192 @@ fn trace_refuses_bad_input() {
         &["out", "existing directory"],
     );
     assert!(!run.exists(), "nothing is written on bad input");
+}
+
+/// The fluid oblate is unstable near the sphere (an m = 2 pair, n_neg = 2) and stable
+/// below v̄ ≈ 0.75: the trace locates that branch point on the physical count, stores
+/// it with its null vectors, and `--branch-point` leaves it onto the new
+/// (non-axisymmetric) branch, which starts at the oblate's energy.
+#[test]
+fn oblate_branch_point_is_located_stored_and_switched() {
+    let mesh = level2_mesh("trace-oblate-ico2.off");
+    let run = scratch("trace-oblate.h5");
+    let summary = json(&[
+        "trace",
+        "--mesh",
+        arg(&mesh),
+        "--init",
+        "oblate",
+        "--stationary",
+        "--vbar",
+        "0.95",
+        "--vbar-end",
+        "0.7",
+        "--out",
+        arg(&run),
+        "--json",
+    ]);
+    let points = summary["branch_points"].as_array().unwrap();
+    assert_eq!(points.len(), 1, "{summary}");
+    let p = &points[0];
+    // Measured on level 2: v̄ = 0.7536029674, a double eigenvalue (the icosphere's
+    // 5-fold axis keeps the m = 2 pair exactly double).
+    let vbar_bp = number(p, "vbar");
+    assert!((vbar_bp - 0.7536).abs() < 2e-3, "{p}");
+    assert_eq!(
+        (p["n_neg_before"].as_u64(), p["n_neg_after"].as_u64()),
+        (Some(2), Some(0))
+    );
+    assert!(
+        p["located"].as_bool().unwrap() && number(p, "vbar_error") < 1e-6,
+        "{p}"
+    );
+    let nulls = p["null_eigenvalues"].as_array().unwrap();
+    assert_eq!(nulls.len(), 2, "{p}");
+    for l in nulls {
+        assert!(l.as_f64().unwrap().abs() < 1e-3, "{p}");
+    }
+
+    let file = RunFile::open(&run).unwrap();
+    assert_eq!(file.n_special_points(), 1);
+    let record = file.special_point(0).unwrap();
+    assert_eq!(record.scalars.vbar, vbar_bp);
+    let n_neg = file.branch_column("n_neg").unwrap();
+    let vbar = file.branch_column("vbar").unwrap();
+    let k = record.scalars.state_before;
+    assert!(vbar[k] > vbar_bp && vbar[k + 1] < vbar_bp, "{vbar:?}");
+    assert_eq!((n_neg[k], n_neg[k + 1]), (2.0, 0.0));
+    assert_eq!(record.null_vectors.len(), 2);
+    assert_eq!(record.null_vectors[0].len(), 3 * record.state.x.len() + 2);
+    let table = file.special_points().unwrap().unwrap();
+    assert!(table.iter().all(|c| c.values.len() == 1));
+    drop(file);
+
+    let branch = scratch("trace-oblate-switched.h5");
+    let switched = json(&[
+        "trace",
+        "--from",
+        arg(&run),
+        "--branch-point",
+        "0",
+        "--steps",
+        "6",
+        "--ds",
+        "0.02",
+        "--out",
+        arg(&branch),
+        "--json",
+    ]);
+    assert_eq!(
+        number(&switched, "accepted_steps") as usize,
+        6,
+        "{switched}"
+    );
+    let file = RunFile::open(&branch).unwrap();
+    let energy = file.branch_column("energy").unwrap();
+    let vbar_new = file.branch_column("vbar").unwrap();
+    // Its first state lies next to the branch point (within the offset of the
+    // stabilized problem's singular point, ~4e-3 on level 2), at the oblate's
+    // energy there (dĒ/dv̄ = P̄/6), and the branch leaves the axisymmetric shape.
+    let first = file.state(0).unwrap();
+    assert!((vbar_new[0] - vbar_bp).abs() < 1e-2, "{vbar_new:?}");
+    let slope = record.scalars.pressure / 6.0;
+    let oblate_there = record.scalars.energy + slope * (vbar_new[0] - vbar_bp);
+    assert!(
+        (energy[0] - oblate_there).abs() < 1e-3,
+        "Ē = {} vs oblate {oblate_there}",
+        energy[0]
+    );
+    let last = file.state(file.n_states() - 1).unwrap();
+    let departure = last
+        .state
+        .x
+        .iter()
+        .zip(&record.state.x)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(departure > 1e-3, "the new branch moved {departure}");
+    assert!(first.scalars.residual < 1e-9);
+    for f in [&run, &branch] {
+        let _ = std::fs::remove_file(f);
+        let _ = std::fs::remove_file(f.with_extension("xdmf"));
+    }
+}
+
+/// A trace stopped early (`--steps`) and resumed with `--resume` continues from its
+/// last state, appends, and ends where an uninterrupted trace ends.
+#[test]
+fn trace_resumes_from_its_last_state() {
+    let mesh = level2_mesh("trace-resume-ico2.off");
+    let run = scratch("trace-resume.h5");
+    let common = [
+        "trace",
+        "--mesh",
+        arg(&mesh),
+        "--init",
+        "prolate",
+        "--vbar",
+        "0.95",
+        "--vbar-end",
+        "0.88",
+        "--ds",
+        "0.05",
+        "--out",
+        arg(&run),
+        "--json",
+    ];
+    let mut first: Vec<&str> = common.to_vec();
+    first.extend(["--steps", "1"]);
+    let part = json(&first);
+    assert_eq!(number(&part, "states") as usize, 2, "{part}");
+    let resumed = json(&[
+        "trace",
+        "--resume",
+        "--vbar-end",
+        "0.88",
+        "--ds",
+        "0.05",
+        "--out",
+        arg(&run),
+        "--json",
+    ]);
+    assert_eq!(resumed["resumed"], true, "{resumed}");
+    let file = RunFile::open(&run).unwrap();
+    assert!(file.is_complete());
+    let vbar = file.branch_column("vbar").unwrap();
+    assert_eq!(vbar.len(), number(&resumed, "states") as usize);
+    assert!(vbar.len() > 2, "{vbar:?}");
+    assert!(vbar.windows(2).all(|w| w[1] < w[0]), "{vbar:?}");
+    assert!(*vbar.last().unwrap() < 0.88);
+    // The resumed states lie on the same branch: against a solve at the last v̄
+    // warm-started from the state before it.
+    let k = vbar.len() - 1;
+    let previous = format!("{}:{}", arg(&run), k - 1);
+    let direct = json(&[
+        "solve",
+        "--init",
+        &previous,
+        "--vbar",
+        &format!("{}", vbar[k]),
+        "--json",
+    ]);
+    let e = file.branch_column("energy").unwrap()[k];
+    let rel = (e - number(&direct, "energy")).abs() / e;
+    assert!(rel < 5e-6, "resumed Ē {e} vs direct: {rel:e}");
+    // --resume of a run with --from is refused.
+    fails_with(
+        &[
+            "trace",
+            "--resume",
+            "--from",
+            arg(&run),
+            "--vbar-end",
+            "0.8",
+            "--out",
+            arg(&run),
+        ],
+        &["resume"],
+    );
+    let _ = std::fs::remove_file(&run);
+    let _ = std::fs::remove_file(run.with_extension("xdmf"));
 }

@@ -54,7 +54,9 @@ use vesicle::io::run_file::{
 use vesicle::io::Scene;
 use vesicle::mesh::{read_mesh, TriMesh};
 use vesicle::model::{Parameters, SurfaceSampler, Vesicle};
-use vesicle::solve::newton::{Anchor, Equilibrium, NewtonSettings, NewtonSolver, State, Targets};
+use vesicle::solve::newton::{
+    Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver, State, Targets,
+};
 
 /// Default aspect ratios (height over diameter) of the ellipsoidal starts.
 const PROLATE_ASPECT: f64 = 1.5;
@@ -160,6 +162,27 @@ pub struct SolveArgs {
     /// Continue the run in --out: skip the v̄ it holds, start from its last state.
     #[arg(long, requires = "out")]
     pub(super) resume: bool,
+    /// Converge to the nearest equilibrium of any stability (plain Newton, no saddle
+    /// escape), e.g. to start a trace on an unstable branch such as the oblate near
+    /// the sphere; the default minimizes (escapes saddles towards a stable state).
+    #[arg(long)]
+    pub(super) stationary: bool,
+}
+
+impl SolveArgs {
+    /// The Newton settings of the flags (tolerance and iteration budget checked).
+    pub(super) fn newton(&self, tolerance: f64, max_iterations: usize) -> NewtonSettings {
+        NewtonSettings {
+            tolerance,
+            max_iterations,
+            mode: if self.stationary {
+                Mode::Stationary
+            } else {
+                Mode::Minimize
+            },
+            ..NewtonSettings::default()
+        }
+    }
 }
 
 /// `field = value` is not allowed (for the choices that are not numeric ranges).
@@ -411,10 +434,12 @@ pub(super) fn origin(
             }
             let (input, vesicle) = run_origin(inputs, &run)?;
             let n = run.n_states();
+            // The last state with its stabilization (a trace continues from it exactly).
             let start = if n > 0 {
-                run.state(n - 1)?.state
+                let last = run.state(n - 1)?;
+                StartState::Stored(last.state, last.anchor, last.scalars.vbar_target)
             } else {
-                run.start()?
+                StartState::Exact(run.start()?)
             };
             return Ok(Origin {
                 input,
@@ -422,7 +447,7 @@ pub(super) fn origin(
                 mesh_name: run.header().mesh_name.clone(),
                 init: run.header().init.clone(),
                 aspect: run.header().aspect,
-                start: StartState::Exact(start),
+                start,
                 done: run.branch_column("vbar_target")?,
             });
         }
@@ -543,11 +568,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     let t_total = Instant::now();
     let origin = origin(args, &inputs, start.as_ref())?;
     let vesicle = &origin.vesicle;
-    let settings = NewtonSettings {
-        tolerance,
-        max_iterations,
-        ..NewtonSettings::default()
-    };
+    let settings = args.newton(tolerance, max_iterations);
     let mut solver = NewtonSolver::new(vesicle, settings).map_err(|e| {
         // Only a malformed sparsity pattern fails here: a bug, but still not a panic.
         refused("mesh", e, "a mesh whose Hessian pattern can be factored")

@@ -1,6 +1,7 @@
 //! `vesicle trace`: follows a branch of equilibria in the reduced volume v̄ by
 //! pseudo-arclength continuation ([`vesicle::continuation::vesicle`]), through folds,
-//! locating folds and branch points, and writes every accepted state to a run file.
+//! locating folds and branch points, and writes every accepted state and every
+//! located point to a run file as it goes.
 //!
 //! The inputs are those of `vesicle solve` ([`super::solve`]: mesh, physics flags,
 //! `--scene`, `--init`, one `--vbar` as the start), plus `--from RUN.h5[:STATE]` (the
@@ -11,22 +12,41 @@
 //! `--steps` accepted steps. Step lengths `--ds`, `--ds-min`, `--ds-max` are in the
 //! problem's scaled arclength (≈ RMS displacement in units of R, plus δv̄).
 //!
+//! - **Branch switching**: `--from RUN.h5 --branch-point K [--direction +|-]
+//!   [--mode I]` leaves the run's special point K (a branch point, as listed by the
+//!   trace's `--json` summary and stored in `/special_points`) along its null vector
+//!   number I (0: the eigenvalue nearest zero; an O(2) pair split by the mesh has two,
+//!   located as two nearby points or one point with two vectors), on the side
+//!   `--direction` of it, with a first step `--ds`, with the stabilization it was
+//!   located with. The new branch is written to `--out` (a new run).
+//! - **Resume**: `--resume` with an existing `--out` continues that trace from its
+//!   last state (exactly: its stored stabilization; v̄'s direction of travel from the
+//!   last two states, else `--vbar-end`), appending states and points. The step
+//!   length restarts at `--ds`, so the states after the resume differ from an
+//!   uninterrupted trace's by the corrector tolerance (they lie on the same branch).
+//!   A point located after the last stored state is dropped on reopening and found
+//!   again.
+//!
 //! Every accepted state, the start included, is appended to `--out` and flushed, with
-//! its physical n_neg ([`vesicle::stability`]); a progress line per accepted step goes
-//! to stderr; the summary lists the folds and branch points with their v̄, Ē, γ̄ and
-//! the stabilized KKT count on either side.
+//! its physical n_neg ([`vesicle::stability`]); the points located between two states
+//! are written just before the later one; a progress line per accepted step and per
+//! located point goes to stderr; the `--json` summary lists the folds and branch
+//! points (their index in the file, v̄, Ē, γ̄, γ̃, P̄, the stability count on either
+//! side, the crossing eigenvalue and the null vectors' eigenvalues).
 
 use super::solve::{new_writer, origin, refused, Inputs, SolveArgs, Start, StartState};
 use super::{shown, CommandError, Report};
 use clap::{ArgMatches, Args};
 use std::io::Write as _;
-use vesicle::continuation::vesicle::{trace_vesicle, TracedState};
-use vesicle::continuation::{Flow, Settings, Sign, SpecialPoint};
+use vesicle::continuation::vesicle::{
+    special_point_of, special_record, trace_vesicle, Departure, TracedState,
+};
+use vesicle::continuation::{Flow, Settings, Sign, SwitchDirection};
 use vesicle::error::{check_open_range, Error};
-use vesicle::io::run_file::{StateRecord, StateScalars};
+use vesicle::io::run_file::{RunFile, RunWriter, SpecialPointKind, StateRecord, StateScalars};
 use vesicle::io::Scene;
-use vesicle::model::{SurfaceSampler, Vesicle};
-use vesicle::solve::newton::{NewtonSettings, NewtonSolver, Targets};
+use vesicle::model::SurfaceSampler;
+use vesicle::solve::newton::{NewtonSolver, Targets};
 
 #[derive(Args, Debug)]
 pub struct TraceArgs {
@@ -69,35 +89,20 @@ pub struct TraceArgs {
         allow_negative_numbers = true
     )]
     ds_max: f64,
-}
-
-/// The summary entry of a fold or branch point, with the physical n_neg of the
-/// accepted states on either side (`physical_n_neg[k]` of state k): a branch point of
-/// the stabilized count across which the physical count does not change is a
-/// tangential mode of the fluid's stabilization crossing zero, not a physical one.
-fn special_entry(
-    vesicle: &Vesicle,
-    p: &SpecialPoint,
-    physical_n_neg: &[usize],
-) -> Result<serde_json::Value, Error> {
-    let n = p.u.len() - 2;
-    let x: Vec<_> = p.u[..n]
-        .chunks_exact(3)
-        .map(|c| nalgebra::Vector3::new(c[0], c[1], c[2]))
-        .collect();
-    let e = vesicle.energies(&x);
-    let r = &vesicle.reduced;
-    Ok(serde_json::json!({
-        "step": p.step,
-        "vbar": p.lambda,
-        "energy": r.energy(e.bending + e.strain),
-        "tension": r.tension(p.u[n]),
-        "n_neg_before": p.n_neg_before,
-        "n_neg_after": p.n_neg_after,
-        "physical_n_neg_before": p.step.checked_sub(1).and_then(|k| physical_n_neg.get(k)),
-        "physical_n_neg_after": physical_n_neg.get(p.step),
-        "located": p.located,
-    }))
+    /// Leave the special point K of the --from run onto the new branch.
+    #[arg(long, value_name = "K", requires = "from")]
+    branch_point: Option<usize>,
+    /// The side of the branch point to leave it on: + or -.
+    #[arg(
+        long,
+        value_name = "+|-",
+        default_value = "+",
+        requires = "branch_point"
+    )]
+    direction: String,
+    /// Which null vector of the branch point to leave along (0: nearest zero).
+    #[arg(long, value_name = "I", default_value_t = 0, requires = "branch_point")]
+    mode: usize,
 }
 
 pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandError> {
@@ -106,10 +111,6 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     let mut inputs = Inputs::merge(solve, matches, scene.as_ref());
     if let Some(from) = &args.from {
         inputs.init = Some(from.clone());
-    }
-    let start = inputs.init.as_deref().map(Start::parse);
-    if solve.resume {
-        return Err(refused("resume", true, "not with trace (start with --from RUN.h5)").into());
     }
     let Some(out) = &solve.out else {
         return Err(Error::Missing {
@@ -128,13 +129,28 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     if !dir.is_dir() {
         return Err(refused("out", shown(out), "a file in an existing directory").into());
     }
-    if out.exists() && !solve.force {
+    let resuming = solve.resume && out.exists();
+    if resuming && (args.from.is_some() || args.branch_point.is_some()) {
+        return Err(refused(
+            "resume",
+            true,
+            "alone: a resumed trace continues from the last state of --out",
+        )
+        .into());
+    }
+    if out.exists() && !solve.force && !resuming {
         return Err(Error::WouldOverwrite { path: shown(out) }.into());
     }
-    let from_run = matches!(start, Some(Start::Run { .. }));
+    let start = inputs.init.as_deref().map(Start::parse);
+    let from_run = resuming || matches!(start, Some(Start::Run { .. }));
     if !from_run {
         solve.parameters.parameters(&inputs.layers)?;
     }
+    let side = match args.direction.as_str() {
+        "+" => Sign::Plus,
+        "-" => Sign::Minus,
+        other => return Err(refused("direction", other, "+ or -").into()),
+    };
     let vbar0 = match (inputs.vbar.as_slice(), from_run) {
         ([v], _) => Some(check_open_range(
             "vbar",
@@ -153,6 +169,9 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         }
         (list, _) => return Err(refused("vbar", format!("{list:?}"), "one start value").into()),
     };
+    if args.branch_point.is_some() && vbar0.is_some() {
+        return Err(refused("vbar", "given", "none with --branch-point (the point's v̄)").into());
+    }
     let vbar_end = args
         .vbar_end
         .map(|v| check_open_range("vbar_end", v, 0.0, 1.0 + f64::EPSILON, "(0, 1]"))
@@ -176,6 +195,8 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         tolerance,
         max_steps: args.steps.unwrap_or(1000),
         lambda_max: 1.0,
+        // Both vectors of an O(2) pair split by the mesh (module doc).
+        null_space_dimension: 2,
         ..Settings::default()
     };
     settings.check()?;
@@ -184,75 +205,159 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         .map(|t| check_open_range("trace_stiffness", t, 0.0, f64::INFINITY, "(0, ∞)"))
         .transpose()?;
 
+    let start = if resuming {
+        Some(Start::Run {
+            path: out.clone(),
+            state: None,
+        })
+    } else {
+        start
+    };
     let origin = origin(solve, &inputs, start.as_ref())?;
     let vesicle = &origin.vesicle;
-    let newton = NewtonSettings {
-        tolerance,
-        max_iterations,
-        ..NewtonSettings::default()
-    };
-    let mut solver = NewtonSolver::new(vesicle, newton)
+    let mut solver = NewtonSolver::new(vesicle, solve.newton(tolerance, max_iterations))
         .map_err(|e| refused("mesh", e, "a mesh whose Hessian pattern can be factored"))?;
-    // The start, converged by the ordinary solver (an exact restart from a run file).
+    // The start: a stored branch point, or a state converged by the ordinary solver
+    // (an exact restart from a run file).
+    let branch_point = match (args.branch_point, &start) {
+        (Some(k), Some(Start::Run { path, .. })) => {
+            let record = RunFile::open(path)?.special_point(k)?;
+            if record.scalars.kind != SpecialPointKind::BranchPoint {
+                return Err(refused(
+                    "branch_point",
+                    k,
+                    "the index of a branch point (this special point is a fold)",
+                )
+                .into());
+            }
+            if args.mode >= record.null_vectors.len() {
+                return Err(Error::Parameter {
+                    field: "mode",
+                    value: args.mode.to_string(),
+                    allowed:
+                        "0 ≤ I < the point's number of null vectors (see its null_eigenvalues)",
+                }
+                .into());
+            }
+            Some(record)
+        }
+        _ => None,
+    };
     let (current, stored) = match &origin.start {
         StartState::Stored(state, anchor, v) => (state.clone(), Some((anchor.clone(), *v))),
         StartState::Exact(state) => (state.clone(), None),
         StartState::Initial => (solver.start_at(&vesicle.mesh.vertices), None),
     };
-    let vbar0 = match (vbar0, &stored) {
-        (Some(v), _) => v,
-        (None, Some((_, v))) => *v,
-        (None, None) => unreachable!("a run start is stored"),
+    let vbar0 = match (&branch_point, vbar0, &stored) {
+        (Some(record), ..) => record.scalars.vbar,
+        (None, Some(v), _) => v,
+        (None, None, Some((_, v))) => *v,
+        (None, None, None) => unreachable!("a run start is stored"),
     };
-    let targets = Targets {
-        fluid_area: vesicle.fluid_area_target,
-        volume: vesicle.reduced.volume_at(vbar0),
-    };
-    let start_eq = match &stored {
-        Some((anchor, v)) if *v == vbar0 => solver.restart(current.clone(), anchor, targets),
-        _ => solver.solve(current.clone(), targets),
-    }?;
-    let direction = match vbar_end {
-        Some(end) if end < vbar0 => {
-            settings.lambda_min = end;
-            Sign::Minus
+    let start_eq = match (&branch_point, &stored) {
+        (Some(_), _) => None,
+        (None, Some((anchor, v))) if *v == vbar0 => {
+            Some(solver.restart(current.clone(), anchor, targets_at(vesicle, vbar0))?)
         }
-        Some(end) => {
-            settings.lambda_max = end;
-            Sign::Plus
-        }
-        None => Sign::Minus,
+        (None, _) => Some(solver.solve(current.clone(), targets_at(vesicle, vbar0))?),
     };
-    let mut writer = new_writer(
-        &origin,
-        out,
-        (tolerance, max_iterations),
-        &start_eq.state,
-        solve.force,
-    )?;
+    let direction = match (vbar_end, resuming) {
+        (_, true) => resumed_direction(out, vbar_end, vbar0)?,
+        (Some(end), false) if end < vbar0 => Sign::Minus,
+        (Some(_), false) => Sign::Plus,
+        (None, false) => Sign::Minus,
+    };
+    match (vbar_end, direction) {
+        (Some(end), Sign::Minus) => settings.lambda_min = end,
+        (Some(end), Sign::Plus) => settings.lambda_max = end,
+        (None, _) => {}
+    }
+    let mut writer = if resuming {
+        RunWriter::append(out)?
+    } else {
+        let first = match (&branch_point, &start_eq) {
+            (Some(record), _) => &record.state,
+            (None, Some(eq)) => &eq.state,
+            (None, None) => unreachable!("a start state or a branch point"),
+        };
+        new_writer(
+            &origin,
+            out,
+            (tolerance, max_iterations),
+            first,
+            solve.force,
+        )?
+    };
     let sampler = SurfaceSampler::new(vesicle)?;
     let mut newton_iterations = Vec::new();
-    let mut physical_n_neg = Vec::new();
     // Wall time from one accepted state to the next (step, detection, writing).
     let mut step_s = Vec::new();
     let mut last_state = std::time::Instant::now();
+    let mut last_index = writer.n_states().checked_sub(1);
+    let mut located: Vec<(SpecialPointKind, serde_json::Value)> = Vec::new();
+    let point = branch_point.as_ref().map(special_point_of);
+    let departure = match (&point, &branch_point, &start_eq) {
+        (Some(point), Some(record), _) => Departure::BranchPoint {
+            point,
+            anchor: &record.anchor,
+            direction: SwitchDirection::NullVector { index: args.mode },
+            side,
+            ds: args.ds,
+        },
+        (_, _, Some(eq)) => Departure::State {
+            start: eq,
+            vbar0,
+            direction,
+        },
+        _ => unreachable!("a start state or a branch point"),
+    };
     let trace = trace_vesicle(
         &mut solver,
-        &start_eq,
-        vbar0,
+        departure,
         settings,
-        direction,
         trace_stiffness,
         |s: &TracedState<'_>| {
+            // A resumed trace starts at the run's last state, which is stored.
+            if resuming && s.step == 0 {
+                return Ok(());
+            }
+            for p in s.special_points {
+                let record =
+                    special_record(vesicle, p, &s.equilibrium.anchor, last_index.unwrap_or(0));
+                let index = writer.append_special_point(&record)?;
+                let sc = &record.scalars;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "{:?} {index} at v̄ = {:.8} (± {:.1e}): Ē = {:.10}  γ̄ = {:.6e}  \
+                     n_neg {} → {}  eigenvalue {}",
+                    sc.kind,
+                    sc.vbar,
+                    sc.vbar_error,
+                    sc.energy,
+                    sc.tension,
+                    count(sc.n_neg_before),
+                    count(sc.n_neg_after),
+                    sc.eigenvalue
+                        .map_or("unknown".into(), |e| format!("{e:.3e}")),
+                );
+                let mut entry = serde_json::to_value(sc).map_err(|e| Error::Parameter {
+                    field: "special point",
+                    value: e.to_string(),
+                    allowed: "a serializable point",
+                })?;
+                entry["index"] = index.into();
+                entry["null_eigenvalues"] = record.null_eigenvalues.clone().into();
+                located.push((sc.kind, entry));
+            }
             let record = StateRecord::new(vesicle, &sampler, s.equilibrium, s.vbar)?;
             let k = writer.append_state(&record)?;
+            last_index = Some(k);
             let scalars = StateScalars::of(vesicle, s.equilibrium, s.vbar);
             if s.step > 0 {
                 newton_iterations.push(s.iterations);
                 step_s.push(last_state.elapsed().as_secs_f64());
             }
             last_state = std::time::Instant::now();
-            physical_n_neg.push(s.equilibrium.n_neg);
             let _ = writeln!(
                 std::io::stderr(),
                 "state {k}: step {}  v̄ = {:.8}  Ē = {:.10}  γ̄ = {:.6e}  n_neg = {}  ds = {:.3e}  \
@@ -282,9 +387,17 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         }
     };
     writer.finish()?;
+    let from = match &branch_point {
+        Some(_) => format!(
+            "branch point {} of {} at v̄ = {vbar0}",
+            args.branch_point.unwrap_or(0),
+            origin.init
+        ),
+        None => format!("{vbar0} ({} start)", origin.init),
+    };
     let mut report = Report::new(format!(
-        "trace of {} in v̄ from {vbar0} ({} start; energies reduced by 8πB_f)",
-        origin.mesh_name, origin.init
+        "trace of {} in v̄ from {from}; energies reduced by 8πB_f",
+        origin.mesh_name
     ));
     report.put("out", shown(out))?;
     report.put("states", n_stored)?;
@@ -295,19 +408,49 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     report.put("vbar_first", trace.states.first().map(|s| s.lambda))?;
     report.put("vbar_last", trace.states.last().map(|s| s.lambda))?;
     report.put("stop", trace.stop)?;
-    let folds = trace
-        .folds
-        .iter()
-        .map(|p| special_entry(vesicle, p, &physical_n_neg))
-        .collect::<Result<Vec<_>, Error>>()?;
-    let branch_points = trace
-        .branch_points
-        .iter()
-        .map(|p| special_entry(vesicle, p, &physical_n_neg))
-        .collect::<Result<Vec<_>, Error>>()?;
-    report.put("folds", folds)?;
-    report.put("branch_points", branch_points)?;
+    let of_kind = |kind| {
+        located
+            .iter()
+            .filter(|(k, _)| *k == kind)
+            .map(|(_, v)| v.clone())
+            .collect::<Vec<_>>()
+    };
+    report.put("folds", of_kind(SpecialPointKind::Fold))?;
+    report.put("branch_points", of_kind(SpecialPointKind::BranchPoint))?;
+    report.put("resumed", resuming)?;
     report.put("wall_s", trace.wall_s)?;
     report.put("settings", settings)?;
     Ok(report)
+}
+
+fn targets_at(vesicle: &vesicle::model::Vesicle, vbar: f64) -> Targets {
+    Targets {
+        fluid_area: vesicle.fluid_area_target,
+        volume: vesicle.reduced.volume_at(vbar),
+    }
+}
+
+fn count(n: Option<usize>) -> String {
+    n.map_or("?".into(), |n| n.to_string())
+}
+
+/// v̄'s direction of travel of a stored trace (its last two states), else towards
+/// `vbar_end` (module doc).
+fn resumed_direction(
+    out: &std::path::Path,
+    vbar_end: Option<f64>,
+    vbar0: f64,
+) -> Result<Sign, Error> {
+    let vbar = RunFile::open(out)?.branch_column("vbar")?;
+    Ok(match (vbar.as_slice(), vbar_end) {
+        ([.., a, b], _) if b != a => {
+            if b > a {
+                Sign::Plus
+            } else {
+                Sign::Minus
+            }
+        }
+        (_, Some(end)) if end > vbar0 => Sign::Plus,
+        _ => Sign::Minus,
+    })
 }

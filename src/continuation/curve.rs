@@ -198,6 +198,20 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
         Ok(inertia)
     }
 
+    /// `inertia` with the problem's own stability count at x
+    /// ([`ContinuationProblem::stability`]), if it supplies one.
+    pub fn with_stability(
+        &mut self,
+        x: &Extended,
+        inertia: InertiaInfo,
+    ) -> Result<InertiaInfo, Rejection> {
+        let spectrum = self.problem.stability(&x.u, x.lambda, 0)?;
+        Ok(InertiaInfo {
+            stability: spectrum.map(|s| s.n_neg),
+            ..inertia
+        })
+    }
+
     /// Factors `G_u` at x (nothing else).
     pub fn prepare(&mut self, x: &Extended) -> Result<InertiaInfo, Rejection> {
         Ok(self.problem.prepare(&x.u, x.lambda)?)

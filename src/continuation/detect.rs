@@ -51,6 +51,18 @@
 //!   points; a pair closer than the tolerance gives one point whose null space
 //!   has the dimension of the change.
 //!
+//! # On the problem's own stability count
+//!
+//! When the problem supplies its stability ([`ContinuationProblem::stability`]: the
+//! vesicle's physical count, not that of its stabilized `G_u`), the accepted nodes
+//! carry that count ([`InertiaInfo::stability`]) and it replaces the inertia of
+//! `G_u` above: branch points are detected where it changes, every point of a
+//! search (fold or branch point) gets its count, the crossing eigenvalue is picked
+//! by the same index rule from the problem's lowest eigenvalues (all negative ones
+//! and the next two positive ones), and the null vectors at the located point are
+//! the problem's eigenvectors of the eigenvalues nearest zero. The Ritz block of
+//! `G_u` is then not used: its near-zero eigenvalues are exactly the unphysical ones.
+//!
 //! A point whose correction or factorization fails (exactly singular `G_u`: a
 //! secant step on the linear test function of an analytic sample hits the root
 //! exactly) is moved slightly towards the bracket's middle and retried; if that
@@ -58,7 +70,7 @@
 //! `located = false` and the trace goes on.
 
 use super::curve::{Curve, Hyperplane, Node, Orientation};
-use super::nullspace::{inverse_iterate, null_vectors, ritz_values, start_block};
+use super::nullspace::{inverse_iterate, nearest_zero, null_vectors, ritz_values, start_block};
 use super::problem::{ContinuationProblem, InertiaInfo};
 use super::record::{CountChange, Rejection, SpecialKind, SpecialPoint};
 use super::space::Extended;
@@ -94,7 +106,8 @@ impl Sample {
     }
 }
 
-/// The point at σ from a (module doc), with its tangent; leaves `G_u` prepared there.
+/// The point at σ from a (module doc), with its tangent, and the problem's stability
+/// count when a has one; leaves `G_u` prepared there.
 fn sample_at<P: ContinuationProblem + ?Sized>(
     curve: &mut Curve<'_, P>,
     a: &Node,
@@ -104,7 +117,10 @@ fn sample_at<P: ContinuationProblem + ?Sized>(
     x.add_scaled(sigma, &a.t);
     let plane = Hyperplane::arclength(&curve.scaling, &a.x, &a.t, sigma);
     curve.correct(&mut x, &plane)?;
-    let (t, inertia) = curve.tangent(&x, Orientation::Along(&a.t))?;
+    let (t, mut inertia) = curve.tangent(&x, Orientation::Along(&a.t))?;
+    if a.inertia.stability.is_some() {
+        inertia = curve.with_stability(&x, inertia)?;
+    }
     Ok(Sample {
         sigma,
         x,
@@ -337,17 +353,28 @@ fn locate_branch_points<P: ContinuationProblem + ?Sized>(
     let tolerances = settings.locate;
     let change = (target - a.inertia.indicator().unwrap_or(target)).unsigned_abs() as usize;
     let n = curve.n;
+    let own = a.inertia.stability.is_some();
+    // The problem's eigenvalues: all negative ones and two more (module doc).
+    let wanted = a.inertia.count().max(b.inertia.count()).unwrap_or(0) + 2;
     // Ritz values at both ends, the block carried from b (whose factor is the
-    // prepared one) to a.
+    // prepared one) to a; or the problem's own lowest eigenvalues.
     let mut block = start_block(&[], n, (change + 2).min(n));
-    let ritz_here = |curve: &mut Curve<'_, P>, block: &mut Vec<f64>, iterations| {
-        inverse_iterate(curve.problem, block, iterations)
-            .and_then(|_| ritz_values(curve.problem, block))
-            .unwrap_or_default()
+    let eigenvalues_at = |curve: &mut Curve<'_, P>,
+                          block: &mut Vec<f64>,
+                          x: &Extended,
+                          iterations|
+     -> Result<Vec<f64>, Rejection> {
+        if own {
+            let spectrum = curve.problem.stability(&x.u, x.lambda, wanted)?;
+            Ok(spectrum.map(|s| s.eigenvalues).unwrap_or_default())
+        } else {
+            inverse_iterate(curve.problem, block, iterations)?;
+            Ok(ritz_values(curve.problem, block)?)
+        }
     };
-    let ritz_b = ritz_here(curve, &mut block, COLD_ITERATIONS);
+    let ritz_b = eigenvalues_at(curve, &mut block, &b.x, COLD_ITERATIONS).unwrap_or_default();
     let ritz_a = match curve.prepare(&a.x) {
-        Ok(_) => ritz_here(curve, &mut block, WARM_ITERATIONS),
+        Ok(_) => eigenvalues_at(curve, &mut block, &a.x, WARM_ITERATIONS).unwrap_or_default(),
         Err(_) => Vec::new(),
     };
     let mut end = Sample::of(b, sigma_of(curve, a, b), f64::NAN);
@@ -357,18 +384,17 @@ fn locate_branch_points<P: ContinuationProblem + ?Sized>(
     // One round per crossing (module doc).
     for _ in 0..change.max(1) {
         let reference = lo.inertia.indicator();
-        let index = crossing_index(lo.inertia.n_neg, b.inertia.n_neg);
-        lo.test = crossing_eigenvalue(&lo.ritz, index, lo.inertia.n_neg);
-        end.test = crossing_eigenvalue(&end.ritz, index, end.inertia.n_neg);
+        let index = crossing_index(lo.inertia.count(), b.inertia.count());
+        lo.test = crossing_eigenvalue(&lo.ritz, index, lo.inertia.count());
+        end.test = crossing_eigenvalue(&end.ritz, index, end.inertia.count());
         let s = search(
             lo,
             end.clone(),
             tolerances.max_iterations,
             |sigma| {
                 let mut c = sample_at(curve, a, sigma)?;
-                inverse_iterate(curve.problem, &mut block, WARM_ITERATIONS)?;
-                c.ritz = ritz_values(curve.problem, &block)?;
-                c.test = crossing_eigenvalue(&c.ritz, index, c.inertia.n_neg);
+                c.ritz = eigenvalues_at(curve, &mut block, &c.x, WARM_ITERATIONS)?;
+                c.test = crossing_eigenvalue(&c.ritz, index, c.inertia.count());
                 Ok(c)
             },
             |c| c.inertia.indicator() == reference,
@@ -455,18 +481,28 @@ fn record<P: ContinuationProblem + ?Sized>(
         _ => 1,
     };
     let k = settings.null_space_dimension.max(change);
-    let null_vectors = curve
-        .prepare(&best.x)
-        .ok()
-        .and_then(|_| null_vectors(curve.problem, start, k, settings.locate.null_iterations).ok())
-        .unwrap_or_default();
+    let null_vectors = if best.inertia.stability.is_some() {
+        // The problem's eigenvectors nearest zero (module doc).
+        let wanted = s.lo.inertia.count().max(s.hi.inertia.count()).unwrap_or(0) + k + 1;
+        curve
+            .problem
+            .stability(&best.x.u, best.x.lambda, wanted)
+            .ok()
+            .flatten()
+            .map(|spectrum| nearest_zero(&spectrum, k))
+    } else {
+        curve.prepare(&best.x).ok().and_then(|_| {
+            null_vectors(curve.problem, start, k, settings.locate.null_iterations).ok()
+        })
+    }
+    .unwrap_or_default();
     SpecialPoint {
         kind,
         step,
         lambda: best.x.lambda,
         arclength: a.arclength + best.sigma,
-        n_neg_before: s.lo.inertia.n_neg,
-        n_neg_after: s.hi.inertia.n_neg,
+        n_neg_before: s.lo.inertia.count(),
+        n_neg_after: s.hi.inertia.count(),
         det_sign_before: s.lo.inertia.det_sign,
         det_sign_after: s.hi.inertia.det_sign,
         test_function: best.test,

@@ -29,7 +29,7 @@
 
 use super::curve::{Correction, Curve, Hyperplane, Node, Orientation};
 use super::detect::special_points;
-use super::problem::{AcceptedState, ContinuationProblem, ProblemChange, Scaling};
+use super::problem::{AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling};
 use super::record::{
     CountChange, Flow, Progress, RejectedStep, Rejection, SpecialKind, SpecialPoint, StateSummary,
     StopReason, Trace,
@@ -155,6 +155,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
             .curve
             .tangent(&x, Orientation::Parameter(direction.value()))
             .map_err(start_error)?;
+        let inertia = self.stability_of(&x, inertia).map_err(start_error)?;
         let node = Node {
             x,
             t,
@@ -223,9 +224,10 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
         )
         .map_err(failure)?;
         t.scale(side.value());
+        let kernel = free_directions(&self.curve.scaling, point, &t);
         let mut ds = ds;
         let (node, correction) = loop {
-            match self.step(&x_star, &t, 0.0, ds) {
+            match self.step_along(&x_star, &t, 0.0, ds, &kernel) {
                 Ok((node, correction, _)) => break (node, correction),
                 Err(rejection) if ds / 2.0 < self.settings.ds_min => {
                     return Err(failure(SwitchFailure::Correction(rejection)).into())
@@ -245,23 +247,47 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
         arclength0: f64,
         ds: f64,
     ) -> std::result::Result<(Node, Correction, f64), Rejection> {
+        self.step_along(x0, t0, arclength0, ds, &[])
+    }
+
+    /// [`Self::step`], with the correction's length measured without its components
+    /// along the W-orthonormal directions `free` (at a branch point:
+    /// [`free_directions`]) and, when there are such directions, no limit on the
+    /// tangent's turn.
+    fn step_along(
+        &mut self,
+        x0: &Extended,
+        t0: &Extended,
+        arclength0: f64,
+        ds: f64,
+        free: &[Extended],
+    ) -> std::result::Result<(Node, Correction, f64), Rejection> {
         let mut x = x0.clone();
         x.add_scaled(ds, t0);
         let predictor = x.clone();
         let plane = Hyperplane::arclength(&self.curve.scaling, x0, t0, ds);
         let correction = self.curve.correct(&mut x, &plane)?;
-        let ratio = self.curve.scaling.distance(&x, &predictor) / ds;
+        let mut moved = x.clone();
+        moved.add_scaled(-1.0, &predictor);
+        for f in free {
+            let along = self.curve.scaling.dot(f, &moved);
+            moved.add_scaled(-along, f);
+        }
+        let ratio = self.curve.scaling.norm(&moved) / ds;
         if ratio > self.settings.max_correction {
             return Err(Rejection::CorrectionTooLong { ratio });
         }
         let (t, inertia) = self.curve.tangent(&x, Orientation::Along(t0))?;
         let angle = self.curve.scaling.angle(t0, &t);
-        if angle > self.settings.max_angle {
+        // Leaving a branch point, t0 is the null vector at the located point, not the
+        // new branch's tangent: only the correction's length is checked.
+        if free.is_empty() && angle > self.settings.max_angle {
             return Err(Rejection::Angle {
                 angle,
                 max_angle: self.settings.max_angle,
             });
         }
+        let inertia = self.stability_of(&x, inertia)?;
         let node = Node {
             x,
             t,
@@ -367,6 +393,20 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
         Ok(trace)
     }
 
+    /// `inertia` with the problem's stability count at an accepted point, when
+    /// branch points are detected (module doc of [`super::problem`]).
+    fn stability_of(
+        &mut self,
+        x: &Extended,
+        inertia: InertiaInfo,
+    ) -> std::result::Result<InertiaInfo, Rejection> {
+        if self.settings.detect_branch_points {
+            self.curve.with_stability(x, inertia)
+        } else {
+            Ok(inertia)
+        }
+    }
+
     fn stop_reason(&self, current: &Node, trace: &Trace) -> Option<StopReason> {
         let s = &self.settings;
         let (lambda, rate) = (current.x.lambda, current.t.lambda);
@@ -420,7 +460,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
             lambda: node.x.lambda,
             ds,
             corrector_iterations: iterations,
-            n_neg: node.inertia.n_neg,
+            n_neg: node.inertia.count(),
             det_sign: node.inertia.det_sign,
             dlambda_ds: node.t.lambda,
             u_norm,
@@ -458,8 +498,76 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
                 .map_err(recorrection)?;
             node.x = x;
             node.t = t;
-            node.inertia = inertia;
+            // The stability count stays that of the state shown to the problem: the
+            // re-correction only follows the problem's change (module doc of
+            // [`super::problem`]), and a second count would cost a factorization.
+            node.inertia = InertiaInfo {
+                stability: node.inertia.stability,
+                ..inertia
+            };
         }
         Ok(())
     }
+}
+
+/// The directions along which the first corrector from a branch point may move
+/// freely, W-orthonormalized against the new direction `t`:
+///
+/// - the traced branch's tangent at the point: when branch points are located on
+///   the problem's own stability count rather than on `G_u`, the singular point of
+///   `G_u` can lie a little along the traced branch from the located one (the
+///   vesicle's count is a Galerkin restriction of its stabilized `G_u`: measured
+///   3.7e-3 in v̄ for the fluid oblate's m = 2 pair on icosphere level 2), and the
+///   hyperplane at distance ds along the null vector meets the new branch there;
+/// - the other null vectors whose eigenvalue equals that of the one nearest `t` to
+///   1 % (a kernel kept degenerate by a symmetry of the mesh, e.g. the m = 2 pair of
+///   an axisymmetric vesicle about a 5-fold axis of the icosphere), along which the
+///   new branch is a family of solutions (an orbit).
+///
+/// The first step's correction is measured without these components
+/// ([`Continuation::switch_branch`]); the old branch itself cannot be reached on
+/// that hyperplane (its null-vector component is zero).
+fn free_directions(scaling: &Scaling, point: &SpecialPoint, t: &Extended) -> Vec<Extended> {
+    let as_direction = |v: &[f64]| Extended {
+        u: v.to_vec(),
+        lambda: 0.0,
+    };
+    let along_t = |v: &[f64]| {
+        let d = as_direction(v);
+        scaling.dot(&d, t).abs() / scaling.norm(&d)
+    };
+    let chosen = point
+        .null_vectors
+        .iter()
+        .max_by(|a, b| along_t(&a.vector).total_cmp(&along_t(&b.vector)));
+    let mut candidates = Vec::new();
+    if point.tangent_u.len() == t.u.len() {
+        candidates.push(Extended {
+            u: point.tangent_u.clone(),
+            lambda: point.tangent_lambda,
+        });
+    }
+    if let Some(chosen) = chosen {
+        for v in &point.null_vectors {
+            let (a, b) = (v.rayleigh, chosen.rayleigh);
+            if !std::ptr::eq(v, chosen) && (a - b).abs() <= 1e-2 * a.abs().max(b.abs()) {
+                candidates.push(as_direction(&v.vector));
+            }
+        }
+    }
+    let mut basis: Vec<Extended> = vec![t.clone()];
+    let mut free = Vec::new();
+    for mut f in candidates {
+        let size = scaling.norm(&f);
+        for q in &basis {
+            let along = scaling.dot(q, &f) / scaling.dot(q, q);
+            f.add_scaled(-along, q);
+        }
+        if scaling.norm(&f) > 1e-8 * size {
+            scaling.normalize(&mut f);
+            basis.push(f.clone());
+            free.push(f);
+        }
+    }
+    free
 }

@@ -39,7 +39,9 @@ pub mod switch;
 pub mod vesicle;
 
 pub use engine::{Continuation, ContinuationError, Sign};
-pub use problem::{AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling};
+pub use problem::{
+    AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling, Spectrum,
+};
 pub use record::{
     CountChange, Flow, NullVector, Progress, RejectedStep, Rejection, SpecialKind, SpecialPoint,
     StateSummary, StopReason, Trace,

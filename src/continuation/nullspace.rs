@@ -19,7 +19,7 @@
 //! algebraic bifurcation equation, comes from inverse iteration with the
 //! transposed solve.
 
-use super::problem::ContinuationProblem;
+use super::problem::{ContinuationProblem, Spectrum};
 use super::record::NullVector;
 use super::space::{axpy, dot, norm, normalize_signed};
 use crate::error::Result;
@@ -144,6 +144,32 @@ pub(super) fn null_vectors<P: ContinuationProblem + ?Sized>(
         });
     }
     Ok(vectors)
+}
+
+/// The k eigenpairs of a problem's own spectrum nearest zero, as null vectors
+/// (smallest |eigenvalue| first; unit, largest entry positive; `residual` is the
+/// eigenpair's residual bound and `rayleigh` its eigenvalue, in the problem's units).
+pub(super) fn nearest_zero(spectrum: &Spectrum, k: usize) -> Vec<NullVector> {
+    let mut order: Vec<usize> =
+        (0..spectrum.eigenvalues.len().min(spectrum.vectors.len())).collect();
+    order.sort_by(|&a, &b| {
+        spectrum.eigenvalues[a]
+            .abs()
+            .total_cmp(&spectrum.eigenvalues[b].abs())
+    });
+    order
+        .into_iter()
+        .take(k)
+        .map(|i| {
+            let mut vector = spectrum.vectors[i].clone();
+            normalize_signed(&mut vector);
+            NullVector {
+                vector,
+                residual: spectrum.residuals.get(i).copied().unwrap_or(f64::NAN),
+                rayleigh: spectrum.eigenvalues[i],
+            }
+        })
+        .collect()
 }
 
 /// ψ with `ψᵀ G_u ≈ 0` by inverse iteration with the transposed solve.

@@ -34,6 +34,18 @@
 //! count on the constraint manifold, `n_neg(K) + n_pos(S) − m` (Haynsworth), since
 //! the KKT inertia is that count plus (m, m).
 //!
+//! # Stability that is not the inertia of `G_u`
+//!
+//! A problem whose `G_u` carries more than its physics — the vesicle's K includes a
+//! tangential stabilization of the fluid, whose near-zero reparametrization modes
+//! cross zero along a branch without any physical meaning — supplies its own
+//! stability count and spectrum ([`ContinuationProblem::stability`], a
+//! [`Spectrum`]). The engine then detects and locates branch points on that count
+//! ([`InertiaInfo::stability`], filled in at accepted states and at the points of a
+//! search), takes the crossing eigenvalue from the spectrum for its secant, and the
+//! null vectors at a located point from the spectrum's eigenvectors. The count of
+//! `G_u` still serves everything else (the fold test, the corrector).
+//!
 //! # A problem that changes between accepted states
 //!
 //! [`ContinuationProblem::accepted`] is called once per accepted state. The problem
@@ -67,18 +79,42 @@ pub struct InertiaInfo {
     pub n_neg: Option<usize>,
     /// Sign of `det G_u`: +1 or −1.
     pub det_sign: Option<i8>,
+    /// The problem's own stability count ([`ContinuationProblem::stability`]) at an
+    /// accepted or searched point, when it supplies one; never set by `prepare`.
+    pub stability: Option<usize>,
 }
 
 impl InertiaInfo {
-    /// The integer that changes when an eigenvalue crosses zero: the count if known,
-    /// else the determinant's sign as 0 (positive) or 1 (negative).
+    /// The integer that changes when an eigenvalue crosses zero: the problem's
+    /// stability count if known, else the count of `G_u`, else the determinant's
+    /// sign as 0 (positive) or 1 (negative).
     pub fn indicator(&self) -> Option<i64> {
-        match (self.n_neg, self.det_sign) {
+        match (self.count(), self.det_sign) {
             (Some(n), _) => Some(n as i64),
             (None, Some(s)) => Some(i64::from(s < 0)),
             (None, None) => None,
         }
     }
+
+    /// The count branch points are detected on: the problem's stability count if
+    /// known, else that of `G_u`.
+    pub fn count(&self) -> Option<usize> {
+        self.stability.or(self.n_neg)
+    }
+}
+
+/// The lowest eigenpairs of a problem's own stability operator at a point
+/// ([`ContinuationProblem::stability`]).
+#[derive(Clone, Debug, Default)]
+pub struct Spectrum {
+    /// Eigenvalues below zero (the problem's own tolerance).
+    pub n_neg: usize,
+    /// The lowest eigenvalues, ascending (the problem's units).
+    pub eigenvalues: Vec<f64>,
+    /// One direction in u-space (n entries) per eigenvalue.
+    pub vectors: Vec<Vec<f64>>,
+    /// A bound on each eigenvalue's error (residual norm), if known.
+    pub residuals: Vec<f64>,
 }
 
 /// Weights of the arclength inner product (module doc).
@@ -188,6 +224,14 @@ pub trait ContinuationProblem {
     /// state (module doc). Default: Euclidean.
     fn scaling(&self) -> Scaling {
         Scaling::identity(self.dim())
+    }
+
+    /// The problem's own stability at the corrected point (u, λ) (module doc): its
+    /// count of unstable directions, and with `k > 0` its `k` lowest eigenpairs.
+    /// Default: none; branch points are then detected on the inertia of `G_u`.
+    fn stability(&mut self, u: &[f64], lambda: f64, k: usize) -> Result<Option<Spectrum>> {
+        let _ = (u, lambda, k);
+        Ok(None)
     }
 
     /// Called once per accepted state (module doc). Default: nothing changes.

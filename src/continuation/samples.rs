@@ -12,6 +12,7 @@
 //! | [`Transcritical`] | λu − u² | branch point at (0, 0); branches u = 0 and u = λ |
 //! | [`Pitchfork`] | ∇E, E = ½(a − p)² + ½b²(1 − a) + ¼b⁴, p = λ + βλ² | primary (p, 0); pitchfork at p = 1; secondary a = 2p − 1, b = ±√(2(p − 1)) |
 //! | [`SplitPair`] | ((λ − μ₁)x − x r², (λ − μ₂)y − y r²), r² = x² + y² | an O(2) pitchfork at μ split into two: branch points at λ = μ₁, μ₂; branches x² = λ − μ₁ and y² = λ − μ₂ |
+//! | [`Spurious`] | any [`DenseSystem`], whose `prepare` counts one extra negative eigenvalue for λ > λ_s | the system's own branch points only: its true spectrum is given by `stability` |
 //! | [`Bratu`] | −u'' − λeᵘ on (0, 1), u(0) = u(1) = 0, central differences | fold at λ* = 8(x² − 1), x tanh x = 1, as h → 0 |
 //!
 //! The Bratu problem's exact solution is `u = −2 ln(cosh(θ(x − ½)/2) / cosh(θ/4))`
@@ -19,7 +20,7 @@
 //! gives [`bratu_fold`]. Central differences have an error expansion in even powers
 //! of h, so Richardson extrapolation of two meshes' folds approaches λ* at O(h⁴).
 
-use super::problem::{ContinuationProblem, InertiaInfo, Scaling};
+use super::problem::{ContinuationProblem, InertiaInfo, Scaling, Spectrum};
 use crate::error::Result;
 use crate::solve::{FactorError, SymmetricFactor};
 use nalgebra::{DMatrix, DMatrixViewMut};
@@ -77,6 +78,7 @@ impl<S: DenseSystem> ContinuationProblem for Dense<S> {
         Ok(InertiaInfo {
             n_neg: Some(n_neg),
             det_sign: Some(if n_neg % 2 == 0 { 1 } else { -1 }),
+            stability: None,
         })
     }
 
@@ -98,6 +100,62 @@ impl<S: DenseSystem> ContinuationProblem for Dense<S> {
     fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
         self.system.d_lambda(u, lambda, out);
         Ok(())
+    }
+}
+
+/// A [`Dense`] system whose factorization also counts a spurious negative
+/// eigenvalue for λ > `spurious_at` (as the vesicle's stabilized K counts
+/// reparametrization modes), and which supplies its true spectrum through
+/// [`ContinuationProblem::stability`]: branch points must be found from that, and the
+/// spurious change of the count must not be reported.
+pub struct Spurious<S> {
+    pub dense: Dense<S>,
+    pub spurious_at: f64,
+    /// Whether `stability` answers (false: the engine sees only the spurious count).
+    pub own_stability: bool,
+}
+
+impl<S: DenseSystem> ContinuationProblem for Spurious<S> {
+    fn dim(&self) -> usize {
+        self.dense.dim()
+    }
+    fn residual(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.dense.residual(u, lambda, out)
+    }
+    fn prepare(&mut self, u: &[f64], lambda: f64) -> Result<InertiaInfo> {
+        let mut inertia = self.dense.prepare(u, lambda)?;
+        if lambda > self.spurious_at {
+            inertia.n_neg = inertia.n_neg.map(|n| n + 1);
+            inertia.det_sign = inertia.det_sign.map(|s| -s);
+        }
+        Ok(inertia)
+    }
+    fn solve(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
+        self.dense.solve(rhs, k)
+    }
+    fn apply_jacobian(&mut self, v: &[f64], out: &mut [f64]) -> Result<()> {
+        self.dense.apply_jacobian(v, out)
+    }
+    fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.dense.d_residual_d_parameter(u, lambda, out)
+    }
+    fn stability(&mut self, u: &[f64], lambda: f64, k: usize) -> Result<Option<Spectrum>> {
+        if !self.own_stability {
+            return Ok(None);
+        }
+        let eigen = self.dense.system.jacobian(u, lambda).symmetric_eigen();
+        let mut order: Vec<usize> = (0..eigen.eigenvalues.len()).collect();
+        order.sort_by(|&a, &b| eigen.eigenvalues[a].total_cmp(&eigen.eigenvalues[b]));
+        order.truncate(k);
+        Ok(Some(Spectrum {
+            n_neg: eigen.eigenvalues.iter().filter(|e| **e < 0.0).count(),
+            eigenvalues: order.iter().map(|&i| eigen.eigenvalues[i]).collect(),
+            vectors: order
+                .iter()
+                .map(|&i| eigen.eigenvectors.column(i).iter().copied().collect())
+                .collect(),
+            residuals: vec![0.0; order.len()],
+        }))
     }
 }
 
@@ -144,7 +202,8 @@ pub struct Pitchfork {
 }
 
 impl Pitchfork {
-    fn p(&self, lambda: f64) -> f64 {
+    /// p(λ), the primary branch's a.
+    pub fn p(&self, lambda: f64) -> f64 {
         lambda + self.bend * lambda * lambda
     }
 
@@ -306,6 +365,7 @@ impl ContinuationProblem for Bratu {
         Ok(InertiaInfo {
             n_neg: Some(inertia.negative),
             det_sign: Some(if inertia.negative % 2 == 0 { 1 } else { -1 }),
+            stability: None,
         })
     }
 

@@ -53,14 +53,21 @@
 //! run file) is the one converged with the anchor in force during its step, and that
 //! anchor is stored with it: a restart from it is exact.
 
-use super::problem::{AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling};
-use super::{Continuation, Flow, Progress, Settings, Sign, SpecialPoint, Trace};
+use super::problem::{
+    AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling, Spectrum,
+};
+use super::{
+    Continuation, Flow, NullVector, Progress, Settings, Sign, SpecialKind, SpecialPoint,
+    SwitchDirection, Trace,
+};
 use crate::error::{Error, Result};
+use crate::io::run_file::{SpecialPointKind, SpecialPointRecord, SpecialScalars};
 use crate::model::Vesicle;
 use crate::solve::newton::{
     lumped_areas, Anchor, Equilibrium, FixedStabilization, KktFactor, NewtonSolver, SolveError,
     State, Targets,
 };
+use crate::stability::StabilityError;
 use nalgebra::Vector3;
 use std::cell::Cell;
 use std::rc::Rc;
@@ -222,6 +229,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         Ok(InertiaInfo {
             n_neg: Some(f.reduced_negative),
             det_sign: None,
+            stability: None,
         })
     }
 
@@ -263,6 +271,37 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         self.scaling.clone()
     }
 
+    fn stability(&mut self, u: &[f64], _vbar: f64, k: usize) -> Result<Option<Spectrum>> {
+        let state = state_of(u);
+        let stability = self.solver.stability_mut();
+        let stability_error = |e: StabilityError| Error::from(SolveError::Stability(e));
+        if k == 0 {
+            let n_neg = stability.count_negative(&state).map_err(stability_error)?;
+            return Ok(Some(Spectrum {
+                n_neg,
+                ..Spectrum::default()
+            }));
+        }
+        let free = stability.space().dim().saturating_sub(8);
+        let lowest = stability
+            .lowest(&state, k.min(free).max(1), None)
+            .map_err(stability_error)?;
+        Ok(Some(Spectrum {
+            n_neg: lowest.n_below_shift,
+            vectors: lowest
+                .vectors
+                .iter()
+                .map(|d| {
+                    let mut v: Vec<f64> = d.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+                    v.extend([0.0, 0.0]);
+                    v
+                })
+                .collect(),
+            eigenvalues: lowest.eigenvalues,
+            residuals: lowest.residuals,
+        }))
+    }
+
     fn accepted(&mut self, accepted: &AcceptedState<'_>) -> Result<ProblemChange> {
         let (ds, iterations) = if accepted.step == 0 {
             (0.0, 0)
@@ -272,9 +311,14 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         let state = state_of(accepted.u);
         let targets = self.targets(accepted.lambda);
         let stabilized = accepted.inertia.n_neg.unwrap_or(0);
-        let equilibrium =
-            self.solver
-                .equilibrium_at(state, &targets, &self.anchor, iterations, stabilized)?;
+        let equilibrium = self.solver.equilibrium_at(
+            state,
+            &targets,
+            &self.anchor,
+            iterations,
+            stabilized,
+            accepted.inertia.stability,
+        )?;
         (self.on_state)(&TracedState {
             step: accepted.step,
             vbar: accepted.lambda,
@@ -295,33 +339,156 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
     }
 }
 
-/// Follows the branch of equilibria through `start` (converged at `vbar0` with its
-/// anchor, e.g. by [`NewtonSolver::solve`]) in the direction of v̄ `direction`,
-/// calling `on_state` for every accepted state (the start first) and `progress` after
-/// every step. `theta` replaces the θ of the start's anchor along the trace (module
-/// doc); `None` keeps it, and the start is then corrected in 0 iterations.
-#[allow(clippy::too_many_arguments)]
+/// Where a vesicle trace starts ([`trace_vesicle`]).
+pub enum Departure<'a> {
+    /// From an equilibrium converged at `vbar0` with its anchor (e.g. by
+    /// [`NewtonSolver::solve`]), leaving with v̄ in `direction`.
+    State {
+        start: &'a Equilibrium,
+        vbar0: f64,
+        direction: Sign,
+    },
+    /// From a located branch point onto the new branch: `anchor` is the
+    /// stabilization the point was located with (stored with it), `direction` and
+    /// `side` as in [`Continuation::switch_branch`], `ds` the first step.
+    BranchPoint {
+        point: &'a SpecialPoint,
+        anchor: &'a Anchor,
+        direction: SwitchDirection<'a>,
+        side: Sign,
+        ds: f64,
+    },
+}
+
+/// Follows a branch of equilibria from `departure`, calling `on_state` for every
+/// accepted state (the start first) and `progress` after every step. `theta`
+/// replaces the θ of the start's anchor along the trace (module doc); `None` keeps
+/// it, and a start state is then corrected in 0 iterations.
 pub fn trace_vesicle<'c>(
     solver: &mut NewtonSolver<'_>,
-    start: &Equilibrium,
-    vbar0: f64,
+    departure: Departure<'_>,
     settings: Settings,
-    direction: Sign,
     theta: Option<f64>,
     on_state: impl FnMut(&TracedState<'_>) -> Result<()> + 'c,
     mut progress: impl FnMut(&Progress) -> Flow,
 ) -> Result<Trace> {
     let step_info: StepInfo = Rc::new(Cell::new((0.0, 0)));
+    let start_anchor = match &departure {
+        Departure::State { start, .. } => &start.anchor,
+        Departure::BranchPoint { anchor, .. } => *anchor,
+    };
     let anchor = Anchor {
-        theta: theta.unwrap_or(start.anchor.theta),
-        ..start.anchor.clone()
+        theta: theta.unwrap_or(start_anchor.theta),
+        ..start_anchor.clone()
     };
     let mut problem = VesicleProblem::new(solver, &anchor, step_info.clone(), Box::new(on_state));
     let mut continuation = Continuation::new(&mut problem, settings)?;
-    continuation.trace(&u_of(&start.state), vbar0, direction, |p| {
+    let progress = |p: &Progress| {
         if p.accepted {
             step_info.set((p.ds, p.corrector_iterations));
         }
         progress(p)
-    })
+    };
+    match departure {
+        Departure::State {
+            start,
+            vbar0,
+            direction,
+        } => continuation.trace(&u_of(&start.state), vbar0, direction, progress),
+        Departure::BranchPoint {
+            point,
+            direction,
+            side,
+            ds,
+            ..
+        } => continuation.switch_branch(point, direction, side, ds, progress),
+    }
+}
+
+/// The run file's record of a point located along a vesicle trace (reduced units),
+/// with `anchor` the stabilization in force when it was located and `state_before`
+/// the stored state before it.
+pub fn special_record(
+    vesicle: &Vesicle,
+    point: &SpecialPoint,
+    anchor: &Anchor,
+    state_before: usize,
+) -> SpecialPointRecord {
+    let state = state_of(&point.u);
+    let e = vesicle.energies(&state.x);
+    let r = &vesicle.reduced;
+    let tension = r.tension(state.tension);
+    SpecialPointRecord {
+        scalars: SpecialScalars {
+            kind: match point.kind {
+                SpecialKind::Fold => SpecialPointKind::Fold,
+                SpecialKind::BranchPoint => SpecialPointKind::BranchPoint,
+            },
+            step: point.step,
+            state_before,
+            vbar: point.lambda,
+            energy: r.energy(e.bending + e.strain),
+            bending: r.energy(e.bending),
+            strain: r.energy(e.strain),
+            tension,
+            strain_tension: vesicle.parameters.strain_tension(tension),
+            pressure: r.pressure(state.pressure),
+            n_neg_before: point.n_neg_before,
+            n_neg_after: point.n_neg_after,
+            located: point.located,
+            vbar_error: point.lambda_error,
+            eigenvalue: point
+                .test_function
+                .is_finite()
+                .then_some(point.test_function),
+        },
+        state,
+        anchor: anchor.clone(),
+        tangent: point.tangent_u.clone(),
+        tangent_vbar: point.tangent_lambda,
+        null_vectors: point
+            .null_vectors
+            .iter()
+            .map(|v| v.vector.clone())
+            .collect(),
+        null_eigenvalues: point.null_vectors.iter().map(|v| v.rayleigh).collect(),
+        null_residuals: point.null_vectors.iter().map(|v| v.residual).collect(),
+    }
+}
+
+/// The engine's point back from its run-file record, to leave it by
+/// [`Departure::BranchPoint`].
+pub fn special_point_of(record: &SpecialPointRecord) -> SpecialPoint {
+    let s = &record.scalars;
+    SpecialPoint {
+        kind: match s.kind {
+            SpecialPointKind::Fold => SpecialKind::Fold,
+            _ => SpecialKind::BranchPoint,
+        },
+        step: s.step,
+        lambda: s.vbar,
+        arclength: 0.0,
+        n_neg_before: s.n_neg_before,
+        n_neg_after: s.n_neg_after,
+        det_sign_before: None,
+        det_sign_after: None,
+        test_function: s.eigenvalue.unwrap_or(f64::NAN),
+        lambda_error: s.vbar_error,
+        iterations: 0,
+        located: s.located,
+        null_vectors: record
+            .null_vectors
+            .iter()
+            .zip(&record.null_eigenvalues)
+            .zip(&record.null_residuals)
+            .map(|((v, &rayleigh), &residual)| NullVector {
+                vector: v.clone(),
+                residual,
+                rayleigh,
+            })
+            .collect(),
+        u: u_of(&record.state),
+        tangent_u: record.tangent.clone(),
+        tangent_lambda: record.tangent_vbar,
+    }
 }

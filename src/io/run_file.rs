@@ -50,6 +50,12 @@
 //! - **Readers never lock.** The reader opens with HDF5 file locking off, so a run can
 //!   be inspected (or its last state used) while a sweep is writing it.
 
+mod special_points;
+
+pub use special_points::{
+    SpecialPointKind, SpecialPointRecord, SpecialScalars, SPECIAL_POINT_STATES,
+};
+
 use super::write_atomically;
 use super::xdmf::{self, XdmfLayout};
 use crate::error::Error;
@@ -647,6 +653,7 @@ impl RunWriter {
                 ds.resize(rows).at(p, "truncate a branch column")?;
             }
         }
+        special_points::truncate(&file, n, p)?;
         set_attr(&file, "complete", &0u8).at(p, "mark incomplete")?;
         file.flush().at(p, "flush")?;
         Ok(RunWriter {
@@ -1197,7 +1204,14 @@ impl RunFile {
         if !self.file.link_exists(SPECIAL_POINTS) {
             return Ok(None);
         }
-        self.columns(SPECIAL_POINTS, false).map(Some)
+        let n = self.n_special_points();
+        let mut columns = self.columns(SPECIAL_POINTS, false)?;
+        // Rows beyond `n_special_points` are a write cut short (module doc of
+        // `special_points`); a table written before that count existed has none.
+        if self.file.attr("n_special_points").is_ok() {
+            columns.iter_mut().for_each(|c| c.values.truncate(n));
+        }
+        Ok(Some(columns))
     }
 
     /// One branch column as floats (all finished states that have it).

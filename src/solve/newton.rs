@@ -447,6 +447,12 @@ const BLOCK_UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (1, 1), (0, 2), (1, 2)
 const BLOCK_DIAGONAL: [usize; 3] = [0, 2, 5];
 
 impl<'a> NewtonSolver<'a> {
+    /// The physical stability analysis of this solver's vesicle (shared: one
+    /// symbolic analysis per mesh).
+    pub(crate) fn stability_mut(&mut self) -> &mut Stability<'a> {
+        &mut self.stability
+    }
+
     pub fn new(vesicle: &'a Vesicle, settings: NewtonSettings) -> Result<Self, FactorError> {
         let pattern = vesicle.assembler.pattern();
         let factor = SymmetricFactor::new(pattern)?;
@@ -1388,8 +1394,9 @@ impl NewtonSolver<'_> {
     }
 
     /// The converged `state` as an [`Equilibrium`] with the stabilization `anchor`
-    /// (for the run file): energies, residual record, the physical n_neg
-    /// ([`Stability::count_negative`]) and `iterations` Newton steps in its history.
+    /// (for the run file): energies, residual record, the physical n_neg (`n_neg`
+    /// if already counted, else [`Stability::count_negative`]) and `iterations`
+    /// Newton steps in its history.
     pub(crate) fn equilibrium_at(
         &mut self,
         state: State,
@@ -1397,15 +1404,19 @@ impl NewtonSolver<'_> {
         anchor: &Anchor,
         iterations: usize,
         stabilized_n_neg: usize,
+        n_neg: Option<usize>,
     ) -> Result<Equilibrium, SolveError> {
         let stab = self.fixed_stabilization(anchor);
         self.vesicle
             .assemble(&state.x, &self.zeros, Order::Gradient, &mut self.trial);
         let (last, _) = self.residual(true, &state, targets, &stab.0, false);
-        let n_neg = self
-            .stability
-            .count_negative(&state)
-            .map_err(SolveError::Stability)?;
+        let n_neg = match n_neg {
+            Some(n) => n,
+            None => self
+                .stability
+                .count_negative(&state)
+                .map_err(SolveError::Stability)?,
+        };
         let step = Iteration {
             step_length: 1.0,
             ..last
