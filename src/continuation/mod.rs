@@ -18,7 +18,8 @@
 //! - [`switch`]: the algebraic bifurcation equation and branch switching;
 //! - [`record`]: the trace and its JSON summary;
 //! - [`samples`]: small analytic problems with known answers, for the tests;
-//! - [`vesicle`]: the vesicle's Newton-KKT system as a problem, traced in v̄.
+//! - [`vesicle`]: the vesicle's Newton-KKT system as a problem, traced in v̄;
+//! - [`crossing`]: after tracing, where the energies of two branches cross in v̄.
 //!
 //! Typical use: build a [`Continuation`] on the problem with [`Settings`], call
 //! [`Continuation::trace`] from a solution, read the [`Trace`]'s folds and branch
@@ -26,6 +27,7 @@
 //! the new branch.
 
 pub mod bordered;
+pub mod crossing;
 pub mod curve;
 pub mod detect;
 pub mod engine;
