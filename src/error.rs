@@ -1,5 +1,6 @@
 //! The crate's error type: every failure a user can cause names what is wrong.
 
+use crate::continuation::crossing::CrossingError;
 use crate::continuation::ContinuationError;
 use crate::geometry::GeometryError;
 use crate::io::run_file::RunFileError;
@@ -36,6 +37,17 @@ pub enum Error {
     Render(#[from] RenderError),
     #[error(transparent)]
     Continuation(#[from] ContinuationError),
+    #[error(transparent)]
+    Crossing(#[from] CrossingError),
+    #[error("{path_a} and {path_b} are runs of different vesicles: {field} is {value_a} in {path_a} but {value_b} in {path_b} (their physical parameters must agree to a relative {tolerance:e})")]
+    DifferentSystems {
+        field: &'static str,
+        path_a: String,
+        value_a: String,
+        path_b: String,
+        value_b: String,
+        tolerance: f64,
+    },
     #[error("Newton-KKT: {0}")]
     Newton(#[from] crate::solve::newton::SolveError),
     #[error("{field} = {value} is outside the allowed range {allowed}")]

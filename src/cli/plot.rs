@@ -121,13 +121,6 @@ pub struct PlotArgs {
     force: bool,
 }
 
-/// The rows of a column by state index (a column starts at its `first_state`).
-fn at_state(column: &BranchColumn, k: usize) -> Option<f64> {
-    k.checked_sub(column.first_state)
-        .and_then(|i| column.values.get(i))
-        .map(|v| v.as_f64())
-}
-
 /// One file's branch: points in state order and its special points.
 fn branch_of(
     path: &Path,
@@ -143,9 +136,9 @@ fn branch_of(
     let points: Vec<BranchPoint> = (0..run.n_states())
         .filter_map(|k| {
             Some(BranchPoint::new(
-                at_state(&xs, k)?,
-                at_state(&ys, k)?,
-                at_state(&stable, k)? != 0.0,
+                xs.at_state(k)?,
+                ys.at_state(k)?,
+                stable.at_state(k)? != 0.0,
             ))
         })
         .collect();

@@ -866,6 +866,15 @@ pub struct BranchColumn {
     pub values: Vec<Scalar>,
 }
 
+impl BranchColumn {
+    /// The row of state `k`, `None` before the column's first state or past its end.
+    pub fn at_state(&self, k: usize) -> Option<f64> {
+        k.checked_sub(self.first_state)
+            .and_then(|i| self.values.get(i))
+            .map(|v| v.as_f64())
+    }
+}
+
 /// A run file opened for reading (see the module doc).
 pub struct RunFile {
     path: String,
