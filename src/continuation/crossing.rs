@@ -21,7 +21,9 @@
 //!   dE/dV = P (the pressure is the multiplier of the volume constraint, and the area
 //!   constraint is held fixed along a branch), and with Ē = E/(8πB_f), v̄ = V/(4πR³/3),
 //!   P̄ = PR³/B_f this is dĒ/dv̄ = P (4πR³/3)/(8πB_f) = P̄/6 (tests/newton.rs checks it
-//!   by finite differences of solves; the CLI test checks it on a stored trace). The
+//!   by finite differences of solves; tests/compare.rs on a stored trace, where the
+//!   stabilization anchored at the previous state, part of P̄ but not of Ē, leaves
+//!   up to 1.6e-3 relative on the level-2 prolate and 2e-6 on the oblate). The
 //!   error is O(h⁴) in the spacing h of the states, against O(h²) for the chord. P̄
 //!   at a crossing is 6 times the interpolant's slope (a quadratic that meets every
 //!   stored P̄); γ̄ has no known slope and is interpolated linearly.
@@ -89,7 +91,9 @@ pub enum CrossingError {
         field: &'static str,
         value: f64,
     },
-    #[error("{branch}: all {states} states have the same v̄ = {vbar}; the branch spans no v̄ interval")]
+    #[error(
+        "{branch}: all {states} states have the same v̄ = {vbar}; the branch spans no v̄ interval"
+    )]
     NoExtent {
         branch: String,
         states: usize,
@@ -437,7 +441,11 @@ fn compare_segments(
         let (ca, cb) = (a.cubics[a.cell(mid)], b.cubics[b.cell(mid)]);
         let (ta, tb) = (ca.about(w[0]), cb.about(w[0]));
         let c = [ta[0] - tb[0], ta[1] - tb[1], ta[2] - tb[2], ta[3] - tb[3]];
-        points.extend(critical_points(c, w[1] - w[0]).into_iter().map(|t| w[0] + t));
+        points.extend(
+            critical_points(c, w[1] - w[0])
+                .into_iter()
+                .map(|t| w[0] + t),
+        );
         points.push(w[1]);
     }
     let values: Vec<f64> = points.iter().map(|&v| difference(v)).collect();
@@ -534,10 +542,12 @@ fn crossing(
 pub fn compare(a: &Branch, b: &Branch) -> Result<Comparison, CrossingError> {
     let (sa, sb) = (segments(a)?, segments(b)?);
     let span = |segments: &[Segment]| {
-        segments.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |r, s| {
-            let [lo, hi] = s.range();
-            [r[0].min(lo), r[1].max(hi)]
-        })
+        segments
+            .iter()
+            .fold([f64::INFINITY, f64::NEG_INFINITY], |r, s| {
+                let [lo, hi] = s.range();
+                [r[0].min(lo), r[1].max(hi)]
+            })
     };
     let (ra, rb) = (span(&sa), span(&sb));
     let shared = [ra[0].max(rb[0]), ra[1].min(rb[1])];
@@ -623,7 +633,12 @@ mod tests {
         let dd = |v: f64| 0.3 * (1.0 + v * v) + 0.6 * v * (v - 0.65);
         // Trace order from high v̄ to low, unequal spacings on the two branches.
         let a = branch("A", &uniform(0.75, 0.55, 6), ea, sa);
-        let b = branch("B", &uniform(0.8, 0.58, 4), |v| ea(v) - d(v), |v| sa(v) - dd(v));
+        let b = branch(
+            "B",
+            &uniform(0.8, 0.58, 4),
+            |v| ea(v) - d(v),
+            |v| sa(v) - dd(v),
+        );
         let c = compare(&a, &b).unwrap();
         assert_eq!((c.segments_a, c.segments_b), (1, 1));
         assert_eq!(c.overlap, Some([0.58, 0.75]));
@@ -641,7 +656,10 @@ mod tests {
             assert_eq!(br[0].index, br[1].index + 1, "neighbours in trace order");
         }
         assert_eq!(x.bracket_a[0].n_neg, x.bracket_a[0].index % 2);
-        assert!(x.vbar_uncertainty.unwrap() > 1e-6, "the chords are not exact");
+        assert!(
+            x.vbar_uncertainty.unwrap() > 1e-6,
+            "the chords are not exact"
+        );
         assert!(c.lower.is_none());
         assert!(c.closest.unwrap().energy_difference.abs() < 1e-12);
     }
@@ -718,7 +736,10 @@ mod tests {
         assert_eq!(found.len(), 3, "{c:?}");
         for (x, r) in c.crossings.iter().zip(roots) {
             let error = (x.vbar - r).abs();
-            eprintln!("root {r}: error {error:.2e}, bound {:.2e}", x.vbar_uncertainty.unwrap());
+            eprintln!(
+                "root {r}: error {error:.2e}, bound {:.2e}",
+                x.vbar_uncertainty.unwrap()
+            );
             assert!(error < 1e-8, "{} vs {r}", x.vbar);
             assert!(error <= x.vbar_uncertainty.unwrap());
         }
@@ -726,8 +747,14 @@ mod tests {
         // root 2 (σ ≈ 0.13) on the upper one.
         let segment: Vec<usize> = c.crossings.iter().map(|x| x.segment_a).collect();
         assert_eq!(segment, [0, 0, 1]);
-        assert!(c.crossings[0].bracket_a.iter().all(|s| s.stable && s.n_neg == 0));
-        assert!(c.crossings[2].bracket_a.iter().all(|s| !s.stable && s.n_neg == 1));
+        assert!(c.crossings[0]
+            .bracket_a
+            .iter()
+            .all(|s| s.stable && s.n_neg == 0));
+        assert!(c.crossings[2]
+            .bracket_a
+            .iter()
+            .all(|s| !s.stable && s.n_neg == 1));
         // On the lower segment ΔĒ < 0 at σ = −0.7 (low v̄), > 0 between the roots
         // and < 0 again towards the turn; on the upper one ΔĒ > 0 at σ = 0.7 (low v̄)
         // and < 0 towards the turn.
@@ -738,7 +765,11 @@ mod tests {
             .collect();
         assert_eq!(
             order,
-            [(Which::A, Which::B), (Which::B, Which::A), (Which::B, Which::A)]
+            [
+                (Which::A, Which::B),
+                (Which::B, Which::A),
+                (Which::B, Which::A)
+            ]
         );
         let [lo, hi] = c.overlap.unwrap();
         assert!((lo - 0.21).abs() < 1e-12 && (hi - 0.7).abs() < 1e-12);
@@ -753,7 +784,12 @@ mod tests {
     fn fold_with_cubic_segments_gives_both_roots_to_round_off() {
         // x = v̄ − 0.8. Going up: Ē = 1/2 + x/2 + x²; coming back: 1/2 + x/2 − 2x² + x³.
         let first = |x: f64| (0.5 + 0.5 * x + x * x, 0.5 + 2.0 * x);
-        let second = |x: f64| (0.5 + 0.5 * x - 2.0 * x * x + x * x * x, 0.5 - 4.0 * x + 3.0 * x * x);
+        let second = |x: f64| {
+            (
+                0.5 + 0.5 * x - 2.0 * x * x + x * x * x,
+                0.5 - 4.0 * x + 3.0 * x * x,
+            )
+        };
         let xs = [-0.3, -0.2, -0.1, 0.0, -0.06, -0.12, -0.18, -0.24, -0.3];
         let states: Vec<BranchState> = xs
             .iter()
@@ -788,7 +824,12 @@ mod tests {
         for _ in 0..50 {
             x -= (x * x * x - 2.0 * x * x - 0.8 * x - 0.03) / (3.0 * x * x - 4.0 * x - 0.8);
         }
-        assert!((on(1).vbar - (0.8 + x)).abs() < 1e-12, "{} vs {}", on(1).vbar, 0.8 + x);
+        assert!(
+            (on(1).vbar - (0.8 + x)).abs() < 1e-12,
+            "{} vs {}",
+            on(1).vbar,
+            0.8 + x
+        );
         // Bracketed by the turning state (the last of the first segment) and the
         // first unstable one after it.
         let indices = on(1).bracket_a.map(|s| s.index);
@@ -830,7 +871,10 @@ mod tests {
         assert_eq!(c.lower, Some(Which::A));
         let closest = c.closest.unwrap();
         assert!((closest.vbar - 0.7).abs() < 1e-12, "{closest:?}");
-        assert!((closest.energy_difference + 0.01).abs() < 1e-12, "{closest:?}");
+        assert!(
+            (closest.energy_difference + 0.01).abs() < 1e-12,
+            "{closest:?}"
+        );
     }
 
     /// A double root (touching without exchange) is no crossing; two close simple
@@ -841,7 +885,12 @@ mod tests {
         let a = branch("A", &[0.5, 0.9], ea, |_| 1.0);
         // ΔĒ = (v − 0.6)(v − 0.62) on one cell of both: two crossings.
         let d = |v: f64| (v - 0.6) * (v - 0.62);
-        let b = branch("B", &[0.5, 0.9], |v| ea(v) - d(v), |v| 1.0 - (2.0 * v - 1.22));
+        let b = branch(
+            "B",
+            &[0.5, 0.9],
+            |v| ea(v) - d(v),
+            |v| 1.0 - (2.0 * v - 1.22),
+        );
         let c = compare(&a, &b).unwrap();
         let roots: Vec<f64> = c.crossings.iter().map(|x| x.vbar).collect();
         assert_eq!(roots.len(), 2, "{roots:?}");
@@ -881,6 +930,9 @@ mod tests {
         let mut nan = ok.clone();
         nan.states[1].energy = f64::NAN;
         let e = compare(&nan, &ok).unwrap_err();
-        assert!(e.to_string().contains("state 1 has a non-finite energy"), "{e}");
+        assert!(
+            e.to_string().contains("state 1 has a non-finite energy"),
+            "{e}"
+        );
     }
 }
