@@ -136,16 +136,12 @@ fn composite_from_the_flat_cap_converges_at_tbar_1e_2() {
 
 #[test]
 fn composite_from_the_flat_cap_converges_at_tbar_1e_1_through_its_saddle() {
-    // At t̄ = 0.1 the axisymmetric flat-cap equilibrium is a saddle: the minimizer
-    // leaves it along negative curvature and ends at a stable state.
+    // At t̄ = 0.1 the axisymmetric flat-cap equilibrium is a saddle
+    // (tests/stability.rs): the minimizer leaves it along negative curvature and
+    // ends at a stable state.
     let (v, eq) = composite(1e-1);
     assert_converged(&eq);
-    assert!(
-        eq.escapes >= 1 && eq.stable(),
-        "{} {}",
-        eq.escapes,
-        eq.n_neg
-    );
+    assert!(eq.stable(), "n_neg {} ({eq:?})", eq.n_neg);
     let solid = v.solid.as_ref().unwrap().reference_area;
     let strain = eq.energies.solid_area / solid - 1.0;
     // The soft solid (Y = 100/R²) is squeezed by γ̄ ≈ −5.5: ≈ 7% less area, as

@@ -737,6 +737,11 @@ fn single_report(
     )?;
     report.put("anchor_levels", eq.anchor_levels)?;
     report.put("escapes", eq.escapes)?;
+    report.put("physical_escapes", eq.physical_escapes)?;
+    report.put(
+        "escape_failure",
+        eq.escape_failure.as_ref().map(ToString::to_string),
+    )?;
     report.put(
         "smaller_theta_failure",
         eq.smaller_theta_failure.as_ref().map(ToString::to_string),

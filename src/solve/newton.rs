@@ -82,24 +82,72 @@
 //!    definite, the unmodified Newton step) and it decreases the residual merit
 //!    `(‖r + ∇S‖/s₀)² + ĉ_A² + ĉ_V²` (s₀ the force scale below, fixed at the iterate).
 //!    Full steps are then taken and convergence is quadratic.
-//! 3. *Saddle escape.* Newton can still land on a saddle (zero gradient, `n_neg > 0`).
-//!    Then the direction of most negative curvature on the constraint manifold is
-//!    estimated by inverse iteration with K + δM (δ from step 1, so the iterates
-//!    converge to the lowest mode of the pencil (K, M)), projected on C v = 0 by the
-//!    same Schur complement; if its Rayleigh quotient vᵀKv is negative the state is
-//!    moved along ±v (the sign and length, from 0.02 R of largest displacement
-//!    down by halving, that decrease the Lagrangian) and Newton resumes; at most
-//!    `max_escapes` times per anchored solve. A saddle left after that is returned as
-//!    a converged equilibrium with its `n_neg > 0`.
+//! 3. *Saddle escape on the stabilized Hessian* (off by default, `max_escapes` = 0).
+//!    Newton can land on a saddle (zero gradient, `n_neg > 0`). Then the direction
+//!    of most negative curvature on the constraint manifold is estimated by inverse
+//!    iteration with K + δM (δ from step 1, so the iterates converge to the lowest
+//!    mode of the pencil (K, M)), projected on C v = 0 by the same Schur complement;
+//!    if its Rayleigh quotient vᵀKv is negative the state is moved along ±v by the
+//!    line search of step 4 and Newton resumes, at most `max_escapes` times per
+//!    anchored solve. It sees only what the stabilized count sees on the first level
+//!    (below), and the descent that follows keeps the anchor of the start: from the
+//!    fluid oblate at v̄ = 0.9 (level 3, aspect-0.6 start) it escaped at iteration 6
+//!    and then did not converge in 300 iterations (relative residual 0.4–0.99, shifts
+//!    up to 1e3 d̄: the tangential penalty anchored at the oblate resists the whole
+//!    change of shape); re-anchoring it at the escaped state converged but left the
+//!    θ = 1e-4 level failing. Step 4 replaces it.
+//! 4. *Physical saddle escape.* After the anchored levels converge (below), the
+//!    physical count n_neg of [`crate::stability`] decides: if n_neg > 0, the lowest
+//!    min(n_neg, 2) eigenpairs of [`Stability::lowest`] (normal displacement on fluid
+//!    vertices, full on solid ones, as control-point displacements, M-orthonormal;
+//!    the curvature of the Lagrangian along u is uᵀ∇²L u = λ) are the descent
+//!    directions. The line search (one piece of code with step 3, `descend`)
+//!    tries ±εu for each, the largest control-point
+//!    displacement starting at `escape_length` (0.02) R and halving (ten times);
+//!    each trial is put back on A_f = A_f0, V = V0 by Gauss–Newton along the
+//!    constraint gradients, and the first length at which some trial lowers the
+//!    Lagrangian (no stabilization: the physical one, with the saddle's multipliers,
+//!    = E on the constraints) by a tenth of its model ½ε²λ is taken, the trial of
+//!    lowest energy among the ± signs and the directions. For an O(2)-symmetric
+//!    saddle the two vectors are an (almost) degenerate pair and any combination
+//!    descends equally to second order; we take the better of the two returned
+//!    eigenvectors (the mesh's own splitting of the pair picks the orientation), not
+//!    a combination. From there the full θ schedule runs again with a fresh anchor at
+//!    the escaped state (so the penalty does not resist the descent and sees the mode:
+//!    the stabilized count is ≥ 1 there), and the loop repeats at most
+//!    `max_physical_escapes` (3) times. A new equilibrium whose E is not below the
+//!    saddle's, a line search that finds no descent, or a failed solve stop it
+//!    (`escape_failure`); the state is then returned as the converged equilibrium it
+//!    is, with `n_neg > 0`, as also when the budget runs out.
+//!    Measured on icosphere level 3 (2 shared cores):
+//!    - fluid oblate, v̄ = 0.9, aspect-0.6 start (`vesicle solve --mesh
+//!      meshes/icosphere-3.off --init oblate --vbar 0.9`): the levels converge in 58
+//!      iterations to the oblate saddle (Ē = 1.217892, n_neg = 2, λ̄ ≈ −4.6
+//!      twice); one physical escape (0.02 R); the new solve takes 85 iterations
+//!      (4 levels) to a stable prolate, Ē = 1.189810, n_neg = 0, lowest λ̄ 12.25,
+//!      12.43; 137 iterations, 13 s. (From the prolate start: Ē = 1.189657.)
+//!    - composite Φ = 0.15, t̄ = 1e-2, β = 1, v̄ = 0.95 from the flat cap (`vesicle
+//!      solve --scene meshes/scenes/composite.toml`): the levels converge in 31
+//!      iterations to the axisymmetric saddle, Ē = 1.121742, n_neg = 2 (λ̄ = −6.5
+//!      twice, m = 2); one physical escape; the new solve's first three levels take
+//!      47 iterations to Ē = 1.111586, n_neg = 0 (lowest λ̄ 3.89, 6.02), its θ = 1e-4
+//!      level does not converge in 300 plain-Newton iterations (the fluid's
+//!      tangential rebalancing; residual stuck at 7e-3), so the θ = 1e-3 equilibrium
+//!      is returned (`smaller_theta_failure`); 373 iterations, 47–67 s. The state
+//!      is quasi-prolate (gyration eigenvalues 0.233, 0.266, 0.498 R² against the
+//!      saddle's oblate 0.204, 0.388, 0.388) with the solid bent mostly about one
+//!      direction, a roll: area-mean principal curvatures 1.16/R and 0.24/R,
+//!      anisotropy ⟨H² − K⟩/⟨H²⟩ = 0.43 against the saddle's 0.26 (tests/escape.rs;
+//!      validation/figures/composite-escape-roll-{iso,z}.png).
 //!
-//! Only the first stabilization level is globalized this way; the re-anchored levels
-//! start converged and only rebalance the fluid's tangential forces, by plain Newton
-//! (as in [`Mode::Stationary`]). Minimizing there would follow the negative modes
-//! that appear as θ drops (measured on the composite flat-cap equilibrium at
-//! Φ = 0.15, t̄ = 1e-2: a degenerate pair, hidden by the θ = 0.1 penalty, present
-//! from θ = 1e-2 down to 1e-4) into a descent longer than one anchored solve allows.
-//! The reported `n_neg` is that of the final level, so such a state is returned as
-//! the converged equilibrium it is, with `n_neg > 0`.
+//! Only the first stabilization level is globalized by steps 1–3; the re-anchored
+//! levels start converged and only rebalance the fluid's tangential forces, by plain
+//! Newton (as in [`Mode::Stationary`]). Minimizing there would follow the negative
+//! modes that appear as θ drops (measured on the composite flat-cap equilibrium at
+//! Φ = 0.15, t̄ = 1e-2: a degenerate pair, hidden by the θ = 0.1 penalty anchored at
+//! the flat cap, present from θ = 1e-2 down to 1e-4) into a descent longer than one
+//! anchored solve allows; step 4 takes that descent instead, after the levels, with
+//! a fresh anchor.
 //!
 //! [`Mode::Stationary`] keeps plain Newton on the residual merit (no shift, no
 //! escape): it converges to the nearest equilibrium of any stability, as needed to
@@ -116,7 +164,7 @@
 //! [`NewtonSolver::restart`] rebuilds exactly that stabilization: a stored state is
 //! then its own solution (0 iterations, the same bits). The restored level is solved
 //! in [`Mode::Stationary`], as the re-anchored levels are, so a stored saddle is not
-//! escaped from.
+//! escaped from (nor by step 4: continuation must be able to follow unstable branches).
 //!
 //! # Reported stability
 //!
@@ -190,8 +238,15 @@ pub struct NewtonSettings {
     pub min_shift: f64,
     /// Largest inertia shift before the solve gives up.
     pub max_shift: f64,
-    /// Negative-curvature escapes from saddles allowed per anchored solve.
+    /// Escapes along negative curvature of the stabilized Hessian allowed per anchored
+    /// solve (module doc, step 3; off by default: step 4 does it better).
     pub max_escapes: usize,
+    /// Escapes along the physical unstable modes allowed per solve in
+    /// [`Mode::Minimize`], each followed by a full solve (module doc, step 4).
+    pub max_physical_escapes: usize,
+    /// First trial displacement of an escape: its largest control-point
+    /// displacement, relative to R (halved until the Lagrangian decreases).
+    pub escape_length: f64,
     /// Relative residual below which a state with `n_neg > 0` is treated as a saddle
     /// to escape from.
     pub escape_residual: f64,
@@ -208,7 +263,9 @@ impl Default for NewtonSettings {
             mode: Mode::Minimize,
             min_shift: 1e-8,
             max_shift: 1e6,
-            max_escapes: 3,
+            max_escapes: 0,
+            max_physical_escapes: 3,
+            escape_length: 0.02,
             escape_residual: 1e-6,
         }
     }
@@ -285,8 +342,15 @@ pub struct Equilibrium {
     pub anchor_levels: usize,
     /// Intermediate target steps of [`NewtonSolver::solve_to`] (0 for a direct solve).
     pub ramp_steps: usize,
-    /// Saddle escapes taken (module doc).
+    /// Saddle escapes on the stabilized Hessian taken by the final solve (module doc,
+    /// step 3).
     pub escapes: usize,
+    /// Escapes along physical unstable modes, each followed by a new solve (module
+    /// doc, step 4); the solves before the last one are in `history`.
+    pub physical_escapes: usize,
+    /// Why the physical escape stopped with `n_neg > 0` before its budget, if it did
+    /// (the returned state is then the unstable equilibrium it started from).
+    pub escape_failure: Option<SolveError>,
     /// Why a re-anchored solve at a smaller θ failed, if it did: the returned state is
     /// then the converged equilibrium of the previous level (larger θ, as in `last`).
     pub smaller_theta_failure: Option<SolveError>,
@@ -333,6 +397,10 @@ pub enum SolveError {
     SingularConstraints { iteration: usize },
     #[error("stability analysis of the converged state failed: {0}")]
     Stability(StabilityError),
+    #[error("no displacement along the {n_neg} unstable modes lowers the energy at a constraint-restored state")]
+    NoDescent { n_neg: usize },
+    #[error("the solve after a saddle escape ended at Ē = {after} (reduced), not below the saddle's {before}")]
+    NoLowerEquilibrium { before: f64, after: f64 },
 }
 
 /// A failed solve: the reason, where it happened, and the residual history up to it.
@@ -403,6 +471,15 @@ impl Stabilization {
             })
             .sum()
     }
+}
+
+/// A direction of negative curvature at a converged state, for [`NewtonSolver::descend`].
+struct Descent {
+    /// Displacement per control point.
+    direction: Vec<Vector3<f64>>,
+    /// dᵀ K d < 0, the second-order change of the Lagrangian along d (K the Hessian
+    /// the direction was found on).
+    curvature: f64,
 }
 
 /// A factorization of K + δM with its Schur complement (module doc).
@@ -694,9 +771,102 @@ impl<'a> NewtonSolver<'a> {
         }
     }
 
+    /// The anchored solves of [`Self::anchored_levels`]; in [`Mode::Minimize`] from a
+    /// fresh anchor (not a restart), followed by up to `max_physical_escapes` escapes
+    /// along the physical unstable modes, each with a new solve (module doc, step 4).
+    pub(super) fn levels(
+        &mut self,
+        start: State,
+        targets: Targets,
+        anchor: Option<&Anchor>,
+        history: &mut Vec<Iteration>,
+        timings: &mut Timings,
+    ) -> Result<Equilibrium, SolveError> {
+        let mut eq = self.anchored_levels(start, targets, anchor, history, timings)?;
+        if self.settings.mode != Mode::Minimize || anchor.is_some() {
+            return Ok(eq);
+        }
+        let mut physical_escapes = 0;
+        while physical_escapes < self.settings.max_physical_escapes {
+            match self.physical_escape(&eq, &targets, history, timings) {
+                Ok(None) => break,
+                Ok(Some(next)) => {
+                    physical_escapes += 1;
+                    eq = next;
+                }
+                Err(e) => {
+                    eq.escape_failure = Some(e);
+                    break;
+                }
+            }
+        }
+        eq.physical_escapes = physical_escapes;
+        Ok(eq)
+    }
+
+    /// One escape from the converged `eq` along its physical unstable modes (module
+    /// doc, step 4) and the solve from there: `None` when `eq` is stable, else the new
+    /// equilibrium, or why there is none below `eq`.
+    fn physical_escape(
+        &mut self,
+        eq: &Equilibrium,
+        targets: &Targets,
+        history: &mut Vec<Iteration>,
+        timings: &mut Timings,
+    ) -> Result<Option<Equilibrium>, SolveError> {
+        let n_neg = self
+            .stability
+            .count_negative(&eq.state)
+            .map_err(SolveError::Stability)?;
+        if n_neg == 0 {
+            return Ok(None);
+        }
+        let t = Instant::now();
+        // The lowest two: both members of an O(2) pair (module doc, step 4).
+        let spectrum = self
+            .stability
+            .lowest(&eq.state, n_neg.min(2), None)
+            .map_err(SolveError::Stability)?;
+        timings.solve_s += t.elapsed().as_secs_f64();
+        let unit = self.stability.unit();
+        let descents: Vec<Descent> = spectrum
+            .eigenvalues
+            .iter()
+            .zip(spectrum.vectors)
+            .filter(|(l, _)| **l < 0.0)
+            .map(|(l, direction)| Descent {
+                direction,
+                curvature: l * unit,
+            })
+            .collect();
+        // The physical Lagrangian: no stabilization (θ = 0).
+        let physical = self.stabilization_with(&eq.state.x, 0.0, 1.0);
+        let (next, length) = self
+            .descend(&eq.state, targets, &physical, &descents, timings)
+            .ok_or(SolveError::NoDescent { n_neg })?;
+        history.push(Iteration {
+            step_length: length,
+            reduced_negative: n_neg,
+            hessian_negative: 0,
+            shift: 0.0,
+            escape: true,
+            ..eq.last
+        });
+        let after = self.anchored_levels(next, *targets, None, history, timings)?;
+        let reduced = self.vesicle.reduced;
+        let energy = |e: &Equilibrium| reduced.energy(e.energies.bending + e.energies.strain);
+        if energy(&after) >= energy(eq) {
+            return Err(SolveError::NoLowerEquilibrium {
+                before: energy(eq),
+                after: energy(&after),
+            });
+        }
+        Ok(Some(after))
+    }
+
     /// The anchored solves with θ decreasing by 10 per level (module doc), the first
     /// one with a restored `anchor` if given.
-    pub(super) fn levels(
+    fn anchored_levels(
         &mut self,
         start: State,
         targets: Targets,
@@ -819,9 +989,10 @@ impl<'a> NewtonSolver<'a> {
                 && factored.is_some_and(|f| f.reduced_negative > 0)
                 && escapes < self.settings.max_escapes;
             if near_saddle {
-                if let Some((next, length)) =
-                    self.escape(&state, &targets, &stab_now, &merit, n, timings)?
-                {
+                let escaped = self
+                    .stabilized_descent(&stab_now, n, timings)
+                    .and_then(|d| self.descend(&state, &targets, &stab_now, &[d], timings));
+                if let Some((next, length)) = escaped {
                     history.push(Iteration {
                         step_length: length,
                         escape: true,
@@ -855,6 +1026,8 @@ impl<'a> NewtonSolver<'a> {
                     anchor_levels: 0,
                     ramp_steps: 0,
                     escapes,
+                    physical_escapes: 0,
+                    escape_failure: None,
                     smaller_theta_failure: None,
                     timings: Timings::default(),
                 });
@@ -1005,21 +1178,16 @@ impl<'a> NewtonSolver<'a> {
         Err(shift)
     }
 
-    /// Moves a converged saddle along its most negative curvature on the constraint
-    /// manifold (module doc, step 3); `None` when no such direction lowers the
-    /// Lagrangian.
-    fn escape(
+    /// The direction of most negative curvature of the stabilized K on the constraint
+    /// manifold at a converged saddle (module doc, step 3), by inverse iteration with
+    /// K + δM; `None` when its Rayleigh quotient is not negative.
+    fn stabilized_descent(
         &mut self,
-        state: &State,
-        targets: &Targets,
         stab: &Stabilization,
-        merit: &Merit,
         n: usize,
         timings: &mut Timings,
-    ) -> Result<Option<(State, f64)>, SolveError> {
-        let Ok((f, _)) = self.correct_inertia(stab, 0.0, n, timings) else {
-            return Ok(None);
-        };
+    ) -> Option<Descent> {
+        let (f, _) = self.correct_inertia(stab, 0.0, n, timings).ok()?;
         let t = Instant::now();
         // Inverse iteration for the pencil (K, M) on C v = 0: Z = (K + δM)⁻¹Cᵀ is in
         // solution[n..3n] from the factorization; the iterate's solve uses [..n].
@@ -1034,9 +1202,7 @@ impl<'a> NewtonSolver<'a> {
             let (w, z) = self.solution.split_at(n);
             let (za, zv) = z.split_at(n);
             let (ca, cv) = (&self.rhs[n..2 * n], &self.rhs[2 * n..3 * n]);
-            let Some(mu) = solve2(f.schur, [dot(ca, w), dot(cv, w)]) else {
-                return Ok(None);
-            };
+            let mu = solve2(f.schur, [dot(ca, w), dot(cv, w)])?;
             for (k, vk) in v.iter_mut().enumerate() {
                 *vk = w[k] - za[k] * mu[0] - zv[k] * mu[1];
             }
@@ -1044,36 +1210,61 @@ impl<'a> NewtonSolver<'a> {
             v.iter_mut().for_each(|a| *a /= norm);
         }
         symmetric_product(self.vesicle, &self.hessian, &v, &mut kv);
-        let quotient = dot(&v, &kv);
+        let curvature = dot(&v, &kv);
         timings.solve_s += t.elapsed().as_secs_f64();
-        if quotient.is_nan() || quotient >= 0.0 {
-            return Ok(None);
-        }
-        let max_disp = (0..n / 3)
-            .map(|i| (v[3 * i].powi(2) + v[3 * i + 1].powi(2) + v[3 * i + 2].powi(2)).sqrt())
-            .fold(0.0, f64::max);
+        (curvature < 0.0).then(|| Descent {
+            direction: v.chunks(3).map(Vector3::from_column_slice).collect(),
+            curvature,
+        })
+    }
+
+    /// The line search of both saddle escapes (module doc, steps 3 and 4): the state
+    /// moved by ±ε d along each direction d, put back on the constraints
+    /// ([`Self::restore_constraints`]), with ε from `escape_length` R of largest
+    /// displacement down by halving (ten times); the first length at which some trial
+    /// lowers the Lagrangian (with the state's multipliers and the stabilization
+    /// `stab`) by a tenth of its second-order model ½ε² dᵀKd is taken, with the
+    /// trial of lowest Lagrangian. Returns the new state and the largest displacement
+    /// over R; `None` when no trial lowers it.
+    fn descend(
+        &mut self,
+        state: &State,
+        targets: &Targets,
+        stab: &Stabilization,
+        descents: &[Descent],
+        timings: &mut Timings,
+    ) -> Option<(State, f64)> {
         let radius = self.vesicle.reduced.radius;
-        let phi0 = merit.lagrangian(targets, state.tension, state.pressure, 0.0);
-        let mut length = 0.02 * radius / max_disp;
+        let t = Instant::now();
+        self.vesicle
+            .assemble(&state.x, &self.zeros, Order::Gradient, &mut self.trial);
+        timings.assembly_s += t.elapsed().as_secs_f64();
+        let (_, m0) = self.residual(true, state, targets, stab, false);
+        let phi0 = m0.lagrangian(targets, state.tension, state.pressure, 0.0);
+        let largest: Vec<f64> = descents
+            .iter()
+            .map(|d| d.direction.iter().map(|u| u.norm()).fold(0.0, f64::max))
+            .collect();
+        let mut displacement = self.settings.escape_length * radius;
         for _ in 0..10 {
-            // Second-order model: φ(±εv) − φ0 ≈ ½ε² vᵀKv < 0; ask for a tenth of it.
-            let wanted = phi0 + 0.05 * length * length * quotient;
             let mut best: Option<(f64, State)> = None;
-            for sign in [1.0, -1.0] {
-                let trial = State {
-                    x: state
+            for (d, &largest) in descents.iter().zip(&largest) {
+                let length = displacement / largest;
+                let wanted = phi0 + 0.05 * length * length * d.curvature;
+                for sign in [1.0, -1.0] {
+                    let mut x: Vec<Vector3<f64>> = state
                         .x
                         .iter()
-                        .enumerate()
-                        .map(|(i, p)| {
-                            p + sign * length * Vector3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2])
-                        })
-                        .collect(),
-                    ..state.clone()
-                };
-                self.vesicle
-                    .assemble(&trial.x, &self.zeros, Order::Gradient, &mut self.trial);
-                if self.trial.values.iter().all(|v| v.is_finite()) {
+                        .zip(&d.direction)
+                        .map(|(p, u)| p + sign * length * u)
+                        .collect();
+                    let t = Instant::now();
+                    let restored = self.restore_constraints(&mut x, targets);
+                    timings.assembly_s += t.elapsed().as_secs_f64();
+                    if !restored {
+                        continue;
+                    }
+                    let trial = State { x, ..state.clone() };
                     let (_, m) = self.residual(true, &trial, targets, stab, false);
                     let phi = m.lagrangian(targets, state.tension, state.pressure, 0.0);
                     if phi < wanted && best.as_ref().is_none_or(|(b, _)| phi < *b) {
@@ -1082,11 +1273,47 @@ impl<'a> NewtonSolver<'a> {
                 }
             }
             if let Some((_, trial)) = best {
-                return Ok(Some((trial, length * max_disp / radius)));
+                return Some((trial, displacement / radius));
             }
-            length *= 0.5;
+            displacement *= 0.5;
         }
-        Ok(None)
+        None
+    }
+
+    /// Puts `x` back on A_f = A_f0, V = V0 by Gauss–Newton along the constraint
+    /// gradients, x ← x − Cᵀ(CCᵀ)⁻¹c (the smallest correction; quadratic, so a
+    /// displacement of 0.02 R is restored to round-off in three steps), leaving `trial`
+    /// assembled at the returned x. False when the surface degenerates or eight steps
+    /// do not reach 1e-2 `tolerance`.
+    fn restore_constraints(&mut self, x: &mut [Vector3<f64>], targets: &Targets) -> bool {
+        let i = self.vesicle.index;
+        let goal = (1e-2 * self.settings.tolerance).max(1e-14);
+        for _ in 0..8 {
+            self.vesicle
+                .assemble(x, &self.zeros, Order::Gradient, &mut self.trial);
+            if !self.trial.values.iter().all(|v| v.is_finite()) {
+                return false;
+            }
+            let e = self.vesicle.energies_from(&self.trial);
+            let c = [e.fluid_area - targets.fluid_area, e.volume - targets.volume];
+            if (c[0] / targets.fluid_area).abs() < goal && (c[1] / targets.volume).abs() < goal {
+                return true;
+            }
+            let (ga, gv) = (
+                &self.trial.gradients[i.fluid_area],
+                &self.trial.gradients[i.volume],
+            );
+            let gram = [[dot(ga, ga), dot(ga, gv)], [dot(gv, ga), dot(gv, gv)]];
+            let Some(w) = solve2(gram, c) else {
+                return false;
+            };
+            for (v, p) in x.iter_mut().enumerate() {
+                for k in 0..3 {
+                    p[k] -= w[0] * ga[3 * v + k] + w[1] * gv[3 * v + k];
+                }
+            }
+        }
+        false
     }
 
     /// Fills `hessian` with ∇²L + ∇²S from the assembled ∇²L.
@@ -1424,6 +1651,8 @@ impl NewtonSolver<'_> {
             anchor_levels: 1,
             ramp_steps: 0,
             escapes: 0,
+            physical_escapes: 0,
+            escape_failure: None,
             smaller_theta_failure: None,
             timings: Timings::default(),
         })

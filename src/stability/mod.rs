@@ -384,8 +384,14 @@ impl<'a> Stability<'a> {
             constraints,
             rigid_modes,
             normals,
-            unit: 1.0 / v.reduced.radius.powi(4),
+            unit: self.unit(),
         })
+    }
+
+    /// B_f/R⁴: the unit of the reduced eigenvalues λ̄ of a [`Spectrum`] (B_f = 1 in
+    /// model units).
+    pub fn unit(&self) -> f64 {
+        1.0 / self.vesicle.reduced.radius.powi(4)
     }
 
     /// The rigid motions' directions in the reduced space that keep at least
