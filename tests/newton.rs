@@ -68,8 +68,16 @@ fn fluid_to(level: u32, aspect: f64, vbar: f64) -> (Vesicle, Equilibrium) {
     states::fluid_to(level, aspect, vbar, NewtonSettings::default())
 }
 
-fn composite(tbar: f64) -> (Vesicle, Equilibrium) {
-    states::composite(3, tbar, NewtonSettings::default())
+/// The flat-cap composite solved by steps 1–3 of the minimizer: the physical escape
+/// (step 4) is tested in tests/escape.rs; after it the θ = 1e-4 level of these
+/// states does not converge (module doc), which is not what these tests are about.
+fn composite(tbar: f64, max_escapes: usize) -> (Vesicle, Equilibrium) {
+    let settings = NewtonSettings {
+        max_escapes,
+        max_physical_escapes: 0,
+        ..NewtonSettings::default()
+    };
+    states::composite(3, tbar, settings)
 }
 
 #[test]
@@ -124,7 +132,7 @@ fn fluid_oblate_driven_to_a_distant_reduced_volume() {
 
 #[test]
 fn composite_from_the_flat_cap_converges_at_tbar_1e_2() {
-    let (v, eq) = composite(1e-2);
+    let (v, eq) = composite(1e-2, 0);
     assert_converged(&eq);
     let solid = v.solid.as_ref().unwrap().reference_area;
     let strain = eq.energies.solid_area / solid - 1.0;
@@ -137,11 +145,16 @@ fn composite_from_the_flat_cap_converges_at_tbar_1e_2() {
 #[test]
 fn composite_from_the_flat_cap_converges_at_tbar_1e_1_through_its_saddle() {
     // At t̄ = 0.1 the axisymmetric flat-cap equilibrium is a saddle
-    // (tests/stability.rs): the minimizer leaves it along negative curvature and
-    // ends at a stable state.
-    let (v, eq) = composite(1e-1);
+    // (tests/stability.rs): the stabilized escape (step 3, on here) leaves it along
+    // negative curvature and the minimizer ends at a stable state.
+    let (v, eq) = composite(1e-1, 3);
     assert_converged(&eq);
-    assert!(eq.stable(), "n_neg {} ({eq:?})", eq.n_neg);
+    assert!(
+        eq.escapes >= 1 && eq.stable(),
+        "{} {}",
+        eq.escapes,
+        eq.n_neg
+    );
     let solid = v.solid.as_ref().unwrap().reference_area;
     let strain = eq.energies.solid_area / solid - 1.0;
     // The soft solid (Y = 100/R²) is squeezed by γ̄ ≈ −5.5: ≈ 7% less area, as
