@@ -1,5 +1,6 @@
 //! The crate's error type: every failure a user can cause names what is wrong.
 
+use crate::analysis::AnalysisError;
 use crate::continuation::ContinuationError;
 use crate::geometry::GeometryError;
 use crate::io::run_file::RunFileError;
@@ -36,6 +37,8 @@ pub enum Error {
     Render(#[from] RenderError),
     #[error(transparent)]
     Continuation(#[from] ContinuationError),
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
     #[error("Newton-KKT: {0}")]
     Newton(#[from] crate::solve::newton::SolveError),
     #[error("{field} = {value} is outside the allowed range {allowed}")]

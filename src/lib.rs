@@ -16,9 +16,12 @@
 //! - [`stability`]: lowest eigenvalues of the constrained Hessian and the count n_neg;
 //! - [`io`]: files: scenes, atomic writes, the HDF5 run file and its XDMF sidecar.
 //!
+//! - [`analysis`]: shape features and class of a state's solid domain.
+//!
 //! Beside them, [`render`] draws shapes and branch plots as PNG (it needs only plain
 //! arrays of positions, triangles and values).
 
+pub mod analysis;
 pub mod assembly;
 pub mod continuation;
 pub mod energy;

@@ -10,6 +10,7 @@
 //! Flags carry the physics names of PHYSICS.md (`--solid-fraction`, `--tbar`, ...);
 //! their defaults are read from [`Parameters::default`], the single source of them.
 
+mod analyze;
 mod energy;
 mod geometry;
 mod mesh;
@@ -76,6 +77,9 @@ enum Command {
     Plot(plot::PlotArgs),
     /// The lowest eigenvalues of the constrained Hessian at a stored state.
     Stability(stability::StabilityArgs),
+    /// Shape features and class (roll, edge-fold, polygonal-fold, crumple, wrinkle,
+    /// cap) of a stored state's solid domain.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 /// Why a subcommand failed: a user error of the library, or an equilibrium solve that
@@ -126,6 +130,7 @@ pub fn run() -> ExitCode {
         Command::Render(args) => render::run(args).map_err(Into::into),
         Command::Plot(args) => plot::run(args).map_err(Into::into),
         Command::Stability(args) => stability::run(args).map_err(Into::into),
+        Command::Analyze(args) => analyze::run(args, cli.json).map_err(Into::into),
     };
     match report.and_then(|r| Ok(r.print(cli.json)?)) {
         Ok(()) => ExitCode::SUCCESS,

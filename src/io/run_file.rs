@@ -50,7 +50,7 @@
 //! - **Readers never lock.** The reader opens with HDF5 file locking off, so a run can
 //!   be inspected (or its last state used) while a sweep is writing it.
 
-use super::write_atomically;
+use super::{temporary_beside, write_atomically};
 use super::xdmf::{self, XdmfLayout};
 use crate::error::Error;
 use crate::mesh::TriMesh;
@@ -125,6 +125,8 @@ pub enum RunFileError {
     },
     #[error("{path}: the new state lacks the scalar `{name}` that the branch table has (every state must carry every column once it exists)")]
     MissingScalar { path: String, name: String },
+    #[error("{path} is not marked complete (a run still being written, or one that was killed): finish or resume it before adding to it")]
+    Incomplete { path: String },
     #[error("{path}: {what}: {message}")]
     Hdf5 {
         path: String,
@@ -1200,6 +1202,35 @@ impl RunFile {
         self.columns(SPECIAL_POINTS, false).map(Some)
     }
 
+    /// The annotation group `group` written by [`annotate`] (its scalar attributes and
+    /// 1-D or 2-D float arrays), `None` if the file has none of that name.
+    pub fn annotation(&self, group: &str) -> crate::error::Result<Option<Annotation>> {
+        if !self.file.link_exists(group) {
+            return Ok(None);
+        }
+        let p = self.path.as_str();
+        let what = format!("read /{group}");
+        let g = self.file.group(group).at(p, &what)?;
+        let mut out = Annotation::default();
+        for name in attr_names(&g) {
+            let attr = g.attr(&name).at(p, &what)?;
+            if attr.dtype().at(p, &what)?.is::<VarLenUnicode>() {
+                out.strings.push((name.clone(), get_str(&g, &name).at(p, &what)?));
+            } else {
+                out.scalars.push((name.clone(), get_scalar(&g, &name).at(p, &what)?));
+            }
+        }
+        for name in g.member_names().at(p, &what)? {
+            let ds = g.dataset(&name).at(p, &what)?;
+            out.arrays.push(Array {
+                name,
+                shape: ds.shape(),
+                data: ds.read_raw::<f64>().at(p, &what)?,
+            });
+        }
+        Ok(Some(out))
+    }
+
     /// One branch column as floats (all finished states that have it).
     pub fn branch_column(&self, name: &str) -> crate::error::Result<Vec<f64>> {
         Ok(self
@@ -1209,6 +1240,84 @@ impl RunFile {
             .map(|c| c.values.iter().map(|s| s.as_f64()).collect())
             .unwrap_or_default())
     }
+}
+
+/// A group of derived results added to a finished run file ([`annotate`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Annotation {
+    pub scalars: Vec<(String, Scalar)>,
+    pub strings: Vec<(String, String)>,
+    pub arrays: Vec<Array>,
+}
+
+/// Adds (or replaces) the group `group` (a path such as `analysis/000003`; parents
+/// are created) holding `annotation` to the finished run file at `path`.
+///
+/// The file is never modified in place: HDF5 cannot make a write atomic, and a kill
+/// during one could leave the run unreadable. The run is copied to a temporary file
+/// beside it, the group is written into the copy, and the copy is renamed over the
+/// original, so a reader sees the old file or the new one, never a mixture. A run not
+/// marked complete is refused: a writer may still be appending to it, and the rename
+/// would cut it off.
+pub fn annotate(path: &Path, group: &str, annotation: &Annotation) -> crate::error::Result<()> {
+    let run = RunFile::open(path)?;
+    let shown = run.path().to_string();
+    if !run.is_complete() {
+        return Err(RunFileError::Incomplete { path: shown }.into());
+    }
+    drop(run);
+    let io_error = |source| Error::Io {
+        path: shown.clone(),
+        source,
+    };
+    let temp = temporary_beside(path).map_err(io_error)?;
+    let result = std::fs::copy(path, &temp)
+        .map_err(io_error)
+        .and_then(|_| write_annotation(&temp, &shown, group, annotation))
+        .and_then(|()| std::fs::rename(&temp, path).map_err(io_error));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result
+}
+
+fn write_annotation(
+    temp: &Path,
+    shown: &str,
+    group: &str,
+    annotation: &Annotation,
+) -> crate::error::Result<()> {
+    let what = format!("write /{group}");
+    let file = h5::File::open_rw(temp).at(shown, &what)?;
+    (|| -> h5::Result<()> {
+        let mut parent = file.group("/")?;
+        let parts: Vec<&str> = group.split('/').filter(|s| !s.is_empty()).collect();
+        let (leaf, parents) = parts
+            .split_last()
+            .ok_or_else(|| h5::Error::from("empty group name"))?;
+        for part in parents {
+            parent = match parent.group(part) {
+                Ok(g) => g,
+                Err(_) => parent.create_group(part)?,
+            };
+        }
+        if parent.link_exists(leaf) {
+            parent.unlink(leaf)?;
+        }
+        let g = parent.create_group(leaf)?;
+        for (name, value) in &annotation.scalars {
+            set_scalar(&g, name, *value)?;
+        }
+        for (name, value) in &annotation.strings {
+            set_str(&g, name, value)?;
+        }
+        for a in &annotation.arrays {
+            put(&g, &a.name, &a.shape, &a.data)?;
+        }
+        file.flush()
+    })()
+    .at(shown, &what)?;
+    Ok(())
 }
 
 fn read_state_core(group: &h5::Group) -> h5::Result<State> {

@@ -1,0 +1,146 @@
+//! Shape analysis (src/analysis/) on surfaces whose answer is known: imposed wrinkles,
+//! a cylindrical roll and a spherical cap on the level-4 composite's flat-cap net.
+
+mod common;
+
+use common::states::composite_vesicle;
+use nalgebra::Vector3;
+use std::f64::consts::PI;
+use vesicle::analysis::{analyze, Analysis, ShapeClass};
+use vesicle::model::Vesicle;
+
+/// The level-4 composite (Φ = 0.15) and the height of its flat reference plane.
+fn flat_cap() -> (Vesicle, f64) {
+    let v = composite_vesicle(4, 1e-2);
+    let h = v.mesh.vertices.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+    (v, h)
+}
+
+/// The control net with every flattened point (z = h) moved by `map`.
+fn with_flat_points(v: &Vesicle, h: f64, map: impl Fn(Vector3<f64>) -> Vector3<f64>) -> Vec<Vector3<f64>> {
+    v.mesh
+        .vertices
+        .iter()
+        .map(|&p| if (p.z - h).abs() < 1e-12 { map(p) } else { p })
+        .collect()
+}
+
+fn show(name: &str, a: &Analysis) {
+    let d = &a.deflection;
+    eprintln!(
+        "{name}: class {:?} margin {:.3}  <|H|>R {:.4} <|K|>R2 {:.4}  turn {:.4} psi {:.3}  \
+         L/W {:.3} onset {:?} <m> {:?} <q> {:?} s_max {:.4} t_max {:.4}  rim peaks {} (median {:.3}, next {:.3})  crumples {} (max KW2 {:.3})",
+        a.classification.class,
+        a.classification.margin,
+        a.curvature.mean_abs_h,
+        a.curvature.mean_abs_k,
+        a.curvature.turning_angle,
+        a.curvature.bend_direction,
+        d.wrinkle_length,
+        d.wrinkle_onset,
+        d.wrinkle_number,
+        d.concentration,
+        d.max_slope,
+        d.max_nonaxisymmetry,
+        a.rim.peaks.len(),
+        a.rim.median_kappa,
+        a.rim.highest_non_peak_ratio,
+        a.crumples.count,
+        a.crumples.max_k,
+    );
+}
+
+#[test]
+fn the_flat_reference_is_a_cap_of_zero_curvature() {
+    let (v, _) = flat_cap();
+    let a = analyze(&v, &v.mesh.vertices).unwrap();
+    show("flat", &a);
+    assert!(a.curvature.mean_abs_h < 1e-9 && a.curvature.mean_abs_k < 1e-9);
+    assert!(a.curvature.turning_angle < 1e-9);
+    assert_eq!(a.deflection.wrinkle_length, 0.0);
+    assert!(a.strain_fraction.abs() < 1e-12);
+    assert_eq!(a.classification.class, ShapeClass::Cap);
+}
+
+/// w = a(r) cos 12φ with a(r) = 0 for r < 0.6W rising to 0.02W over 0.05W.
+#[test]
+fn imposed_wrinkles_give_m_12_and_l_over_w_0_4() {
+    let (v, h) = flat_cap();
+    let w = (v.solid.as_ref().unwrap().reference_area / PI).sqrt();
+    let x = with_flat_points(&v, h, |p| {
+        let r = p.x.hypot(p.y) / w;
+        let a = 0.02 * w * ((r - 0.6) / 0.05).clamp(0.0, 1.0);
+        p + Vector3::z() * a * (12.0 * p.y.atan2(p.x)).cos()
+    });
+    let a = analyze(&v, &x).unwrap();
+    show("wrinkles", &a);
+    let d = &a.deflection;
+    assert_eq!(a.classification.class, ShapeClass::Wrinkle);
+    assert_eq!(d.wrinkle_number, Some(12.0));
+    assert!((d.wrinkle_length - 0.4).abs() < 0.05, "L/W = {}", d.wrinkle_length);
+    for s in &d.profile {
+        if s.r > 0.7 {
+            assert_eq!(s.mode, 12, "at r/W = {}", s.r);
+            assert!(s.concentration > 0.95, "q = {} at r/W = {}", s.concentration, s.r);
+        }
+    }
+}
+
+/// The flat cap rolled onto a cylinder of radius ρ = 1.5W about the y-axis (space
+/// bent about the axis, so the fluid around it follows).
+#[test]
+fn a_cylindrical_roll_turns_by_2w_over_rho() {
+    let (v, h) = flat_cap();
+    let w = (v.solid.as_ref().unwrap().reference_area / PI).sqrt();
+    let rho = 1.5 * w;
+    let x: Vec<Vector3<f64>> = v
+        .mesh
+        .vertices
+        .iter()
+        .map(|&p| {
+            let d = p.z - h;
+            if d > -0.9 * rho {
+                let s = rho + d;
+                Vector3::new(s * (p.x / rho).sin(), p.y, h - rho + s * (p.x / rho).cos())
+            } else {
+                p
+            }
+        })
+        .collect();
+    let a = analyze(&v, &x).unwrap();
+    show("roll", &a);
+    let c = &a.curvature;
+    assert!((c.turning_angle - 2.0 * w / rho).abs() < 0.03 * 2.0 * w / rho, "Θ = {}", c.turning_angle);
+    assert!(c.bend_direction.abs() < 0.02, "ψ = {}", c.bend_direction);
+    let radius = v.reduced.radius;
+    assert!((c.principal_bends[0] + radius / rho).abs() < 0.03 * radius / rho);
+    assert!(c.principal_bends[1].abs() < 0.03 * radius / rho);
+    assert!(c.mean_abs_k < 0.02 * (radius / rho).powi(2), "<|K|>R² = {}", c.mean_abs_k);
+    assert_eq!(a.classification.class, ShapeClass::Roll);
+}
+
+/// The flat cap wrapped isometrically along its radii onto a sphere of radius 2W.
+#[test]
+fn a_spherical_cap_has_k_of_its_sphere() {
+    let (v, h) = flat_cap();
+    let w = (v.solid.as_ref().unwrap().reference_area / PI).sqrt();
+    let r_cap = 2.0 * w;
+    let x = with_flat_points(&v, h, |p| {
+        let (r, phi) = (p.x.hypot(p.y), p.y.atan2(p.x));
+        let theta = r / r_cap;
+        Vector3::new(
+            r_cap * theta.sin() * phi.cos(),
+            r_cap * theta.sin() * phi.sin(),
+            h - r_cap + r_cap * theta.cos(),
+        )
+    });
+    let a = analyze(&v, &x).unwrap();
+    show("cap", &a);
+    let radius = v.reduced.radius;
+    let c = &a.curvature;
+    let k = (radius / r_cap).powi(2);
+    assert!((c.mean_abs_k - k).abs() < 0.03 * k, "<|K|>R² = {} vs {k}", c.mean_abs_k);
+    assert!((c.mean_abs_h - radius / r_cap).abs() < 0.02 * radius / r_cap);
+    assert!((c.turning_angle - 2.0 * w / r_cap).abs() < 0.03, "Θ = {}", c.turning_angle);
+    assert_eq!(a.classification.class, ShapeClass::Cap);
+}
