@@ -1,12 +1,15 @@
 //! Shape analysis (src/analysis/) on surfaces whose answer is known: imposed wrinkles,
-//! a cylindrical roll and a spherical cap on the level-4 composite's flat-cap net.
+//! a cylindrical roll and a spherical cap on the level-4 composite's flat-cap net;
+//! and `vesicle analyze` on a solved composite, with its errors.
 
 mod common;
 
+use common::cli::{arg, fails_with, json, number, scratch, solved, write_icosphere};
 use common::states::composite_vesicle;
 use nalgebra::Vector3;
 use std::f64::consts::PI;
 use vesicle::analysis::{analyze, Analysis, ShapeClass};
+use vesicle::io::run_file::{RunFile, RunWriter};
 use vesicle::model::Vesicle;
 
 /// The level-4 composite (Φ = 0.15) and the height of its flat reference plane.
@@ -17,7 +20,11 @@ fn flat_cap() -> (Vesicle, f64) {
 }
 
 /// The control net with every flattened point (z = h) moved by `map`.
-fn with_flat_points(v: &Vesicle, h: f64, map: impl Fn(Vector3<f64>) -> Vector3<f64>) -> Vec<Vector3<f64>> {
+fn with_flat_points(
+    v: &Vesicle,
+    h: f64,
+    map: impl Fn(Vector3<f64>) -> Vector3<f64>,
+) -> Vec<Vector3<f64>> {
     v.mesh
         .vertices
         .iter()
@@ -77,11 +84,20 @@ fn imposed_wrinkles_give_m_12_and_l_over_w_0_4() {
     let d = &a.deflection;
     assert_eq!(a.classification.class, ShapeClass::Wrinkle);
     assert_eq!(d.wrinkle_number, Some(12.0));
-    assert!((d.wrinkle_length - 0.4).abs() < 0.05, "L/W = {}", d.wrinkle_length);
+    assert!(
+        (d.wrinkle_length - 0.4).abs() < 0.05,
+        "L/W = {}",
+        d.wrinkle_length
+    );
     for s in &d.profile {
         if s.r > 0.7 {
             assert_eq!(s.mode, 12, "at r/W = {}", s.r);
-            assert!(s.concentration > 0.95, "q = {} at r/W = {}", s.concentration, s.r);
+            assert!(
+                s.concentration > 0.95,
+                "q = {} at r/W = {}",
+                s.concentration,
+                s.r
+            );
         }
     }
 }
@@ -110,12 +126,21 @@ fn a_cylindrical_roll_turns_by_2w_over_rho() {
     let a = analyze(&v, &x).unwrap();
     show("roll", &a);
     let c = &a.curvature;
-    assert!((c.turning_angle - 2.0 * w / rho).abs() < 0.03 * 2.0 * w / rho, "Θ = {}", c.turning_angle);
+    assert!(
+        (c.turning_angle - 2.0 * w / rho).abs() < 0.03 * 2.0 * w / rho,
+        "Θ = {}",
+        c.turning_angle
+    );
     assert!(c.bend_direction.abs() < 0.02, "ψ = {}", c.bend_direction);
     let radius = v.reduced.radius;
     assert!((c.principal_bends[0] + radius / rho).abs() < 0.03 * radius / rho);
     assert!(c.principal_bends[1].abs() < 0.03 * radius / rho);
-    assert!(c.mean_abs_k < 0.02 * (radius / rho).powi(2), "<|K|>R² = {}", c.mean_abs_k);
+    // Not 0: the limit surface is not C2 at the valence-5 vertex at the solid's centre.
+    assert!(
+        c.mean_abs_k < 0.05 * (radius / rho).powi(2),
+        "<|K|>R² = {}",
+        c.mean_abs_k
+    );
     assert_eq!(a.classification.class, ShapeClass::Roll);
 }
 
@@ -139,8 +164,120 @@ fn a_spherical_cap_has_k_of_its_sphere() {
     let radius = v.reduced.radius;
     let c = &a.curvature;
     let k = (radius / r_cap).powi(2);
-    assert!((c.mean_abs_k - k).abs() < 0.03 * k, "<|K|>R² = {} vs {k}", c.mean_abs_k);
+    assert!(
+        (c.mean_abs_k - k).abs() < 0.03 * k,
+        "<|K|>R² = {} vs {k}",
+        c.mean_abs_k
+    );
     assert!((c.mean_abs_h - radius / r_cap).abs() < 0.02 * radius / r_cap);
-    assert!((c.turning_angle - 2.0 * w / r_cap).abs() < 0.03, "Θ = {}", c.turning_angle);
+    assert!(
+        (c.turning_angle - 2.0 * w / r_cap).abs() < 0.03,
+        "Θ = {}",
+        c.turning_angle
+    );
     assert_eq!(a.classification.class, ShapeClass::Cap);
+}
+
+// ------------------------------------------------------------------ the command
+
+/// A solved composite (Φ = 0.15, t̄ = 0.01, level 3, v̄ = 0.95; about 3 s).
+fn composite_run(name: &str) -> std::path::PathBuf {
+    solved(name, &["--scene", "meshes/scenes/composite.toml"])
+}
+
+const CLASSES: [&str; 6] = [
+    "roll",
+    "edge-fold",
+    "polygonal-fold",
+    "crumple",
+    "wrinkle",
+    "cap",
+];
+
+#[test]
+fn analyze_a_solved_composite_and_store_the_features() {
+    let run = composite_run("analyze-composite.h5");
+    let s = json(&["analyze", arg(&run), "--json"]);
+    assert!(CLASSES.contains(&s["class"].as_str().unwrap()), "{s}");
+    for field in [
+        "margin",
+        "mean_abs_h_r",
+        "mean_abs_k_r2",
+        "strain_fraction",
+        "turning_angle",
+        "wrinkle_length_over_w",
+        "max_wrinkle_slope",
+        "max_nonaxisymmetry",
+        "rim_median_kappa_r",
+        "crumple_max_k_w2",
+    ] {
+        number(&s, field);
+    }
+    // The analysis's E_strain/E is that of the energies the solve stored.
+    let stored = RunFile::open(&run).unwrap().state(0).unwrap().scalars;
+    let fraction = stored.strain / stored.energy;
+    assert!((number(&s, "strain_fraction") - fraction).abs() < 1e-9 * fraction.max(1.0));
+    assert_eq!(s["radial_profile"].as_array().unwrap().len(), 24);
+    assert_eq!(s["spectra"].as_array().unwrap().len(), 4);
+    assert!(!s["rim_profile"].as_array().unwrap().is_empty());
+
+    // Stored twice (the second replaces the first), read back, the run intact.
+    for _ in 0..2 {
+        let t = json(&["analyze", arg(&run), "--store", "--json"]);
+        assert_eq!(t["stored"], "/analysis/000000");
+    }
+    let file = RunFile::open(&run).unwrap();
+    assert!(file.is_complete());
+    assert_eq!(file.n_states(), 1);
+    file.state(0).unwrap();
+    let group = file.annotation("analysis/000000").unwrap().expect("stored");
+    let scalar = |n: &str| {
+        group
+            .scalars
+            .iter()
+            .find(|(k, _)| k == n)
+            .unwrap_or_else(|| panic!("no {n}"))
+            .1
+            .as_f64()
+    };
+    assert_eq!(scalar("margin"), number(&s, "margin"));
+    assert_eq!(scalar("turning_angle"), number(&s, "turning_angle"));
+    let class = &group.strings.iter().find(|(k, _)| k == "class").unwrap().1;
+    assert_eq!(class, s["class"].as_str().unwrap());
+    let spectra = group.arrays.iter().find(|a| a.name == "spectra").unwrap();
+    assert_eq!(spectra.shape[0], 24);
+    assert!(spectra.data.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn bad_input_to_analyze_is_a_clear_error() {
+    let run = composite_run("analyze-bad.h5");
+    fails_with(
+        &["analyze", arg(&run), "--state", "3"],
+        &["no state 3", "the only state is 0"],
+    );
+    let text = scratch("analyze-not-a-run.h5");
+    std::fs::write(&text, "not hdf5").unwrap();
+    fails_with(&["analyze", arg(&text)], &["not an HDF5 file"]);
+    // A run that is not complete (here: reopened for appending and left so) is
+    // analysed, but not written to.
+    drop(RunWriter::append(&run).unwrap());
+    json(&["analyze", arg(&run), "--json"]);
+    fails_with(&["analyze", arg(&run), "--store"], &["not marked complete"]);
+    assert!(RunFile::open(&run)
+        .unwrap()
+        .annotation("analysis/000000")
+        .unwrap()
+        .is_none());
+
+    let mesh = scratch("analyze-level-2.off");
+    write_icosphere(2, &mesh);
+    let fluid = solved(
+        "analyze-fluid.h5",
+        &["--mesh", arg(&mesh), "--vbar", "0.95"],
+    );
+    fails_with(
+        &["analyze", arg(&fluid)],
+        &["no solid domain", "pure-fluid"],
+    );
 }

@@ -5,21 +5,10 @@
 
 mod common;
 
-use common::cli::{arg, fails_with, json, number, scratch, stderr, vesicle, write_icosphere};
+use common::cli::{arg, fails_with, json, number, scratch, solved, write_icosphere};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-
-/// Runs `vesicle solve` to make a run file (once per test process).
-fn solved(name: &str, args: &[&str]) -> PathBuf {
-    let run = scratch(name);
-    let mut all = vec!["solve"];
-    all.extend_from_slice(args);
-    all.extend(["-o", arg(&run)]);
-    let out = vesicle(&all);
-    assert!(out.status.success(), "{all:?}: {}", stderr(&out));
-    run
-}
 
 /// A fluid prolate on the level-2 icosphere at v̄ = 0.95 and 0.9 (two states).
 fn fluid_run() -> &'static Path {

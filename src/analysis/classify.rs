@@ -117,7 +117,13 @@ pub struct Classification {
 }
 
 /// A test `value ≥ threshold` (or `<` with `below`), recorded on the path.
-fn decide(path: &mut Vec<Decision>, test: &'static str, value: f64, threshold: f64, below: bool) -> bool {
+fn decide(
+    path: &mut Vec<Decision>,
+    test: &'static str,
+    value: f64,
+    threshold: f64,
+    below: bool,
+) -> bool {
     let passed = if below {
         value < threshold
     } else {
@@ -137,22 +143,25 @@ fn decide(path: &mut Vec<Decision>, test: &'static str, value: f64, threshold: f
 pub fn classify(deflection: &Deflection, crumples: &Crumples, rim: &RimProfile) -> Classification {
     let mut path = Vec::new();
     let class = 'tree: {
-        if decide(&mut path, "wrinkle slope max s", deflection.max_slope, WRINKLE_SLOPE, false)
-            && decide(
-                &mut path,
-                "wrinkle number <m>",
-                deflection.wrinkle_number.unwrap_or(0.0),
-                WRINKLE_MIN_NUMBER,
-                false,
-            )
-            && decide(
-                &mut path,
-                "mode concentration <q>",
-                deflection.concentration.unwrap_or(0.0),
-                PERIODIC_CONCENTRATION,
-                false,
-            )
-        {
+        if decide(
+            &mut path,
+            "wrinkle slope max s",
+            deflection.max_slope,
+            WRINKLE_SLOPE,
+            false,
+        ) && decide(
+            &mut path,
+            "wrinkle number <m>",
+            deflection.wrinkle_number.unwrap_or(0.0),
+            WRINKLE_MIN_NUMBER,
+            false,
+        ) && decide(
+            &mut path,
+            "mode concentration <q>",
+            deflection.concentration.unwrap_or(0.0),
+            PERIODIC_CONCENTRATION,
+            false,
+        ) {
             break 'tree ShapeClass::Wrinkle;
         }
         let crumpled = crumples.count >= 1;
@@ -166,7 +175,11 @@ pub fn classify(deflection: &Deflection, crumples: &Crumples, rim: &RimProfile) 
         if crumpled {
             break 'tree ShapeClass::Crumple;
         }
-        let strongest = rim.peaks.iter().map(|p| p.ratio).fold(rim.highest_non_peak_ratio, f64::max);
+        let strongest = rim
+            .peaks
+            .iter()
+            .map(|p| p.ratio)
+            .fold(rim.highest_non_peak_ratio, f64::max);
         let mut ratios: Vec<f64> = rim.peaks.iter().map(|p| p.ratio).collect();
         ratios.sort_by(|a, b| b.total_cmp(a));
         if decide(
@@ -175,8 +188,13 @@ pub fn classify(deflection: &Deflection, crumples: &Crumples, rim: &RimProfile) 
             deflection.max_nonaxisymmetry,
             AXISYMMETRY_SLOPE,
             true,
-        ) && decide(&mut path, "no rim peak: strongest rim ratio", strongest, PEAK_RATIO, true)
-        {
+        ) && decide(
+            &mut path,
+            "no rim peak: strongest rim ratio",
+            strongest,
+            PEAK_RATIO,
+            true,
+        ) {
             break 'tree ShapeClass::Cap;
         }
         // The count's margin: its weakest counted peak, or the strongest uncounted one.

@@ -13,6 +13,7 @@
 //!   below W/√5 ≈ 0.45W.
 //! - width < π: a run around half the circle or more is not localized (it is the
 //!   curvature of the whole rim, e.g. of a strongly curved cap).
+//!
 //! Calibration against the traced gallery is pending.
 
 use super::material::MaterialMap;

@@ -68,9 +68,7 @@ pub fn solid_curvature(
             a2.dot(&frame.e2),
         );
         let Some(inv) = jac.try_inverse() else {
-            return Err(AnalysisError::DegenerateReference {
-                element: s.element,
-            });
+            return Err(AnalysisError::DegenerateReference { element: s.element });
         };
         let [b11, b12, b22] = s.point.second_form;
         let b = Matrix2::new(b11, b12, b12, b22);
@@ -103,7 +101,11 @@ pub fn solid_curvature(
 }
 
 /// Θ along the material diameter in direction ψ (module doc).
-pub fn turning_angle(map: &MaterialMap, x: &[Vector3<f64>], psi: f64) -> Result<f64, AnalysisError> {
+pub fn turning_angle(
+    map: &MaterialMap,
+    x: &[Vector3<f64>],
+    psi: f64,
+) -> Result<f64, AnalysisError> {
     let w = map.frame.radius;
     let (c, s) = (psi.cos(), psi.sin());
     let n = TURNING_SAMPLES;

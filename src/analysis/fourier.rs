@@ -11,7 +11,11 @@ use std::f64::consts::PI;
 /// Amplitudes a_0..=a_M of `samples` (module doc); needs M < N/2.
 pub fn amplitudes(samples: &[f64], max_mode: usize) -> Vec<f64> {
     let n = samples.len();
-    assert!(2 * max_mode < n, "modes up to {max_mode} need more than {} samples", 2 * max_mode);
+    assert!(
+        2 * max_mode < n,
+        "modes up to {max_mode} need more than {} samples",
+        2 * max_mode
+    );
     (0..=max_mode)
         .map(|m| {
             let (mut re, mut im) = (0.0, 0.0);

@@ -43,7 +43,9 @@ pub use classify::{Classification, ShapeClass};
 /// Why a state cannot be analysed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AnalysisError {
-    #[error("no solid domain: the vesicle is a pure fluid, and the shape analysis measures the solid")]
+    #[error(
+        "no solid domain: the vesicle is a pure fluid, and the shape analysis measures the solid"
+    )]
     NoSolidDomain,
     #[error("{path}: no solid domain: the run is of a pure-fluid vesicle, and the shape analysis measures the solid")]
     NoSolidInRun { path: String },

@@ -179,9 +179,15 @@ fn annotation(a: &Analysis) -> Annotation {
         column("profile_r", p.iter().map(|s| s.r).collect()),
         column("profile_amplitude", p.iter().map(|s| s.amplitude).collect()),
         column("profile_slope", p.iter().map(|s| s.slope).collect()),
-        column("profile_nonaxisymmetry", p.iter().map(|s| s.nonaxisymmetry).collect()),
+        column(
+            "profile_nonaxisymmetry",
+            p.iter().map(|s| s.nonaxisymmetry).collect(),
+        ),
         column("profile_mode", p.iter().map(|s| s.mode as f64).collect()),
-        column("profile_concentration", p.iter().map(|s| s.concentration).collect()),
+        column(
+            "profile_concentration",
+            p.iter().map(|s| s.concentration).collect(),
+        ),
         Array {
             name: "spectra".into(),
             shape: vec![d.spectra.len(), d.max_mode + 1],

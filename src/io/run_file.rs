@@ -50,8 +50,8 @@
 //! - **Readers never lock.** The reader opens with HDF5 file locking off, so a run can
 //!   be inspected (or its last state used) while a sweep is writing it.
 
-use super::{temporary_beside, write_atomically};
 use super::xdmf::{self, XdmfLayout};
+use super::{temporary_beside, write_atomically};
 use crate::error::Error;
 use crate::mesh::TriMesh;
 use crate::model::{Parameters, SampledSurface, SurfaceSampler, Vesicle};
@@ -1215,9 +1215,11 @@ impl RunFile {
         for name in attr_names(&g) {
             let attr = g.attr(&name).at(p, &what)?;
             if attr.dtype().at(p, &what)?.is::<VarLenUnicode>() {
-                out.strings.push((name.clone(), get_str(&g, &name).at(p, &what)?));
+                out.strings
+                    .push((name.clone(), get_str(&g, &name).at(p, &what)?));
             } else {
-                out.scalars.push((name.clone(), get_scalar(&g, &name).at(p, &what)?));
+                out.scalars
+                    .push((name.clone(), get_scalar(&g, &name).at(p, &what)?));
             }
         }
         for name in g.member_names().at(p, &what)? {

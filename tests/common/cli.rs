@@ -85,3 +85,14 @@ pub fn write_icosphere(level: u32, path: &Path) {
         "--json",
     ]);
 }
+
+/// Runs `vesicle solve ARGS -o scratch(name)`, which must succeed; returns the run.
+pub fn solved(name: &str, args: &[&str]) -> PathBuf {
+    let run = scratch(name);
+    let mut all = vec!["solve"];
+    all.extend_from_slice(args);
+    all.extend(["-o", arg(&run)]);
+    let out = vesicle(&all);
+    assert!(out.status.success(), "{all:?}: {}", stderr(&out));
+    run
+}
