@@ -221,3 +221,78 @@ pub fn classify(deflection: &Deflection, crumples: &Crumples, rim: &RimProfile) 
         path,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::boundary::Peak;
+
+    fn features(
+        slope: f64,
+        m: Option<f64>,
+        q: Option<f64>,
+        t: f64,
+        crumple_k: f64,
+        peaks: &[f64],
+    ) -> (Deflection, Crumples, RimProfile) {
+        let deflection = Deflection {
+            max_mode: 32,
+            profile: Vec::new(),
+            spectra: Vec::new(),
+            wrinkle_length: 0.0,
+            wrinkle_onset: None,
+            wrinkle_number: m,
+            concentration: q,
+            max_slope: slope,
+            max_nonaxisymmetry: t,
+        };
+        let crumples = Crumples {
+            count: usize::from(crumple_k > CRUMPLE_K),
+            max_k: crumple_k,
+            ring_k: Vec::new(),
+        };
+        let rim = RimProfile {
+            samples: Vec::new(),
+            median_kappa: 1.0,
+            peaks: peaks
+                .iter()
+                .enumerate()
+                .map(|(i, &ratio)| Peak {
+                    phi: i as f64,
+                    kappa: ratio,
+                    ratio,
+                })
+                .collect(),
+            highest_non_peak_ratio: 1.5,
+        };
+        (deflection, crumples, rim)
+    }
+
+    fn class_of(f: (Deflection, Crumples, RimProfile)) -> Classification {
+        classify(&f.0, &f.1, &f.2)
+    }
+
+    #[test]
+    fn every_branch_of_the_tree_is_reached_with_its_margin() {
+        let c = class_of(features(0.2, Some(12.0), Some(0.9), 0.1, 20.0, &[]));
+        assert_eq!(c.class, ShapeClass::Wrinkle);
+        // ⟨m⟩ = 12 against 8 is the closest call: 0.5.
+        assert!((c.margin - 0.5).abs() < 1e-12);
+        // Too coarse to be wrinkles: the crumples decide, at |K|W² = 20 against 5.
+        let c = class_of(features(0.2, Some(5.0), Some(0.9), 0.1, 20.0, &[]));
+        assert_eq!(c.class, ShapeClass::Crumple);
+        let c = class_of(features(0.01, None, None, 0.01, 1.0, &[]));
+        assert_eq!(c.class, ShapeClass::Cap);
+        // t = 0.01 against 0.02 (0.5) and the rim's 1.5 against 2 (0.25).
+        assert!((c.margin - 0.25).abs() < 1e-12);
+        let c = class_of(features(0.01, None, None, 0.1, 1.0, &[]));
+        assert_eq!(c.class, ShapeClass::Roll);
+        let c = class_of(features(0.01, None, None, 0.1, 1.0, &[4.0, 3.0]));
+        assert_eq!(c.class, ShapeClass::EdgeFold);
+        let c = class_of(features(0.01, None, None, 0.1, 1.0, &[4.0, 3.0, 5.0, 2.2]));
+        assert_eq!(c.class, ShapeClass::PolygonalFold);
+        // A peak of a cap-like deflection makes it a fold, not a cap.
+        let c = class_of(features(0.01, None, None, 0.01, 1.0, &[3.0, 3.0]));
+        assert_eq!(c.class, ShapeClass::EdgeFold);
+    }
+}

@@ -16,6 +16,7 @@
 //! /states/NNNNNN    control_points, limit_points, surface_points, H, K, strain,
 //!                   extra arrays; attributes gamma, P and every scalar of the state
 //! /branch/<scalar>  one resizable 1-D column per scalar, one row per state
+//! /analysis/NNNNNN  optional: shape features of a state ([`annotate`], `vesicle analyze`)
 //! ```
 //!
 //! Decisions:
