@@ -20,9 +20,13 @@
 //! exceeds [`PEAK_RATIO`] times the profile's median. The window, π/8, separates the
 //! up-to-six singularities of a hexagonal fold (60° apart) and merges the samples of
 //! one. The ratio, 2, asks for a localized excess: a smooth roll or cap modulates the
-//! rim curvature by its cos 2φ anisotropy, which at the roll of tests/analysis.rs
-//! stays below the median by a margin the test measures, whereas a virtual
+//! rim curvature by its cos 2φ anisotropy, far less than twofold, whereas a virtual
 //! singularity's curvature grows without bound as t̄ → 0 (paper, appendix B).
+//! Measured highest window maximum / median (tests/analysis.rs and
+//! `vesicle analyze` on the level-3 composite of meshes/scenes/composite.toml): roll
+//! 1.30, flat disc 1.22, imposed wrinkles 1.41, solved composite cap 1.33, and 1.66
+//! for the imposed cap, whose fluid control net has a crease where the mapped
+//! points meet the unmapped sphere: the closest call, 17% below the threshold.
 //! Calibration against the traced gallery is pending (module doc of
 //! [`super::classify`]).
 

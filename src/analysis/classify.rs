@@ -34,8 +34,11 @@
 //! - PERIODIC_CONCENTRATION = 0.5: a pure cosine has q = 1; a bump of angular width δφ
 //!   spreads its power over ~2π/δφ modes, so a crumple (δφ ≲ π/4) has q ≲ 3/8.
 //! - AXISYMMETRY_SLOPE = 0.02: a cylindrical bend of radius ρ has an m = 2 deflection
-//!   a₂ = r²/4ρ, so t(W) = W/4ρ = Θ/8 with Θ its turning angle; t < 0.02 allows
-//!   an anisotropic turn of at most 0.16 rad (9°) across the whole solid.
+//!   a₂ = r²/4ρ, so t(W) = W/(4√2ρ) = Θ/(8√2) with Θ = 2W/ρ its turning angle (the
+//!   roll of tests/analysis.rs: Θ = 1.33, t = 0.118 predicted, 0.111 measured at
+//!   r = 0.98W); t < 0.02 allows an anisotropic turn of at most 0.23 rad (13°) across
+//!   the whole solid. The imposed cap measured t = 1e-4, the solved level-3 composite
+//!   cap (v̄ = 0.95) 8e-4, its m = 5 being the icosphere's five-fold pole.
 //!
 //! The *margin* of a decision is the relative distance of its deciding feature from
 //! its threshold, |value/threshold − 1| (for a count, of the continuous feature behind

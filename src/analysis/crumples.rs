@@ -14,7 +14,10 @@
 //! - width < π: a run around half the circle or more is not localized (it is the
 //!   curvature of the whole rim, e.g. of a strongly curved cap).
 //!
-//! Calibration against the traced gallery is pending.
+//! Measured max |K|W² on the ring (tests/analysis.rs, `vesicle analyze` of the
+//! level-3 composite): flat disc 0, roll 0.06, imposed cap 0.26 (its (W/R_cap)² =
+//! 0.25), imposed wrinkles 0.16, solved composite cap 0.50; all a decade or more
+//! below. Calibration against the traced gallery is pending.
 
 use super::material::MaterialMap;
 use super::AnalysisError;

@@ -16,12 +16,15 @@
 //!   slope ∂w/(r∂φ). The zone is decided on the slope, not the amplitude: a wrinkle is
 //!   the slope it puts into the sheet (the excess arc length it absorbs is s²/2 of the
 //!   circumference), and a slope threshold is dimensionless and independent of how
-//!   fine the wrinkles are. [`WRINKLE_SLOPE`] = 0.05 (3°, an excess length of 0.13%):
-//!   a cylindrical roll of radius ρ has only the even harmonics of its height
-//!   −(r cos φ)²/2ρ + (r cos φ)⁴/24ρ³, whose m = 4 part gives s = r³/(48√2 ρ³),
-//!   0.003 for the tightest roll of the solid (ρ = 0.75W, turning angle 2.7 rad):
-//!   a decade below; an imposed wrinkle of amplitude 0.01W and m = 12 at r = 0.8W
-//!   has s = 0.1, twice above (tests/analysis.rs measures both);
+//!   fine the wrinkles are. [`WRINKLE_SLOPE`] = 0.05 (3°, an excess length of 0.13%).
+//!   A cylindrical roll of radius ρ has only the even harmonics of its height
+//!   −(r cos φ)²/2ρ + (r cos φ)⁴/24ρ³ − …, whose m = 4 part a₄ = r⁴/192ρ³ gives
+//!   s = r³/(48√2 ρ³): 0.0044 at r = W for the roll of tests/analysis.rs (ρ = 1.5W;
+//!   measured max s = 0.0046), 0.035 for the tightest roll the solid can make
+//!   (ρ = 0.75W, turning angle 2.7 rad), still below, and its dominant mode 4 fails
+//!   the classifier's ⟨m⟩ test anyway. An imposed wrinkle of amplitude 0.01W and
+//!   m = 12 at r = 0.8W has s = 0.11, twice above (tests/analysis.rs imposes 0.02W and
+//!   measures max s = 0.17 after the Loop limit's smoothing);
 //! - non-axisymmetry t(r) = sqrt(Σ_{m≥2} a_m²/2)/r, the RMS of the non-axisymmetric,
 //!   untilted part of w as a slope (used to tell a cap from everything else);
 //! - wrinkle zone: the contiguous run of radii with s(r) ≥ [`WRINKLE_SLOPE`] that
