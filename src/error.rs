@@ -1,5 +1,6 @@
 //! The crate's error type: every failure a user can cause names what is wrong.
 
+use crate::analysis::AnalysisError;
 use crate::continuation::crossing::CrossingError;
 use crate::continuation::ContinuationError;
 use crate::geometry::GeometryError;
@@ -48,6 +49,8 @@ pub enum Error {
         value_b: String,
         tolerance: f64,
     },
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
     #[error("Newton-KKT: {0}")]
     Newton(#[from] crate::solve::newton::SolveError),
     #[error("{field} = {value} is outside the allowed range {allowed}")]

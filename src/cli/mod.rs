@@ -10,6 +10,7 @@
 //! Flags carry the physics names of PHYSICS.md (`--solid-fraction`, `--tbar`, ...);
 //! their defaults are read from [`Parameters::default`], the single source of them.
 
+mod analyze;
 mod compare;
 mod energy;
 mod geometry;
@@ -80,6 +81,9 @@ enum Command {
     /// Where the energies of two traced branches cross in v̄ (a first-order
     /// transition), or which one is lower where both exist.
     Compare(compare::CompareArgs),
+    /// Shape features and class (roll, edge-fold, polygonal-fold, crumple, wrinkle,
+    /// cap) of a stored state's solid domain.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 /// Why a subcommand failed: a user error of the library, or an equilibrium solve that
@@ -131,6 +135,7 @@ pub fn run() -> ExitCode {
         Command::Plot(args) => plot::run(args).map_err(Into::into),
         Command::Stability(args) => stability::run(args).map_err(Into::into),
         Command::Compare(args) => compare::run(args).map_err(Into::into),
+        Command::Analyze(args) => analyze::run(args, cli.json).map_err(Into::into),
     };
     match report.and_then(|r| Ok(r.print(cli.json)?)) {
         Ok(()) => ExitCode::SUCCESS,
