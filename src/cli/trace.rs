@@ -89,6 +89,11 @@ pub struct TraceArgs {
         allow_negative_numbers = true
     )]
     ds_max: f64,
+    /// Keep the start's stabilization anchor along the whole trace instead of moving
+    /// it to every accepted state (needed for thin solids, t̄ ≲ 1e-2: module doc of
+    /// vesicle::continuation::vesicle).
+    #[arg(long)]
+    fixed_anchor: bool,
     /// Leave the special point K of the --from run onto the new branch.
     #[arg(long, value_name = "K", requires = "from")]
     branch_point: Option<usize>,
@@ -316,6 +321,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         departure,
         settings,
         trace_stiffness,
+        !args.fixed_anchor,
         |s: &TracedState<'_>| {
             // A resumed trace starts at the run's last state, which is stored.
             if resuming && s.step == 0 {

@@ -52,6 +52,18 @@
 //! stabilization before the next step. The state handed to the callback (written to the
 //! run file) is the one converged with the anchor in force during its step, and that
 //! anchor is stored with it: a restart from it is exact.
+//!
+//! Re-anchoring can be switched off (`reanchor = false`, `vesicle trace
+//! --fixed-anchor`): the start's anchor then holds along the whole trace. That is
+//! needed for thin solids: d̄ is the mean Hessian diagonal over *all* vertices, which
+//! the solid's stretching stiffness dominates for small t̄ (Y = B_s/(t̄R)²), so the
+//! fluid's penalty θd̄ is strong and the tangential force it carries at a converged
+//! state large (24 % of the force scale at t̄ = 1e-3, level 3); moving the anchor then
+//! releases that force at once, and the re-correction diverged (measured from the
+//! level-3 t̄ = 1e-3 composite at v̄ = 0.95, also with the damped corrector of
+//! [`super::curve`]). With a fixed anchor the problem stays one smooth homotopy; the
+//! penalty grows with the tangential distance from the start (its energy is each
+//! state's `Equilibrium::stabilization_energy`).
 
 use super::problem::{
     AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling, Spectrum,
@@ -109,6 +121,8 @@ pub struct VesicleProblem<'s, 'v, 'c> {
     scaling: Scaling,
     step_info: StepInfo,
     on_state: Box<OnState<'c>>,
+    /// Whether the anchor moves to every accepted state (module doc).
+    reanchor: bool,
 }
 
 fn state_of(u: &[f64]) -> State {
@@ -135,6 +149,7 @@ impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
     fn new(
         solver: &'s mut NewtonSolver<'v>,
         anchor: &Anchor,
+        reanchor: bool,
         step_info: StepInfo,
         on_state: Box<OnState<'c>>,
     ) -> Self {
@@ -154,6 +169,7 @@ impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
             force_scale: 1.0,
             step_info,
             on_state,
+            reanchor,
         }
     }
 
@@ -328,6 +344,9 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
             equilibrium: &equilibrium,
             special_points: accepted.special_points,
         })?;
+        if !self.reanchor {
+            return Ok(ProblemChange::Unchanged);
+        }
         // Re-anchor at the accepted state (module doc).
         self.anchor = Anchor {
             x: equilibrium.state.x,
@@ -363,12 +382,15 @@ pub enum Departure<'a> {
 /// Follows a branch of equilibria from `departure`, calling `on_state` for every
 /// accepted state (the start first) and `progress` after every step. `theta`
 /// replaces the θ of the start's anchor along the trace (module doc); `None` keeps
-/// it, and a start state is then corrected in 0 iterations.
+/// it, and a start state is then corrected in 0 iterations. `reanchor` moves the
+/// anchor to every accepted state (module doc); without it the start's anchor holds
+/// along the whole trace.
 pub fn trace_vesicle<'c>(
     solver: &mut NewtonSolver<'_>,
     departure: Departure<'_>,
     settings: Settings,
     theta: Option<f64>,
+    reanchor: bool,
     on_state: impl FnMut(&TracedState<'_>) -> Result<()> + 'c,
     mut progress: impl FnMut(&Progress) -> Flow,
 ) -> Result<Trace> {
@@ -381,7 +403,13 @@ pub fn trace_vesicle<'c>(
         theta: theta.unwrap_or(start_anchor.theta),
         ..start_anchor.clone()
     };
-    let mut problem = VesicleProblem::new(solver, &anchor, step_info.clone(), Box::new(on_state));
+    let mut problem = VesicleProblem::new(
+        solver,
+        &anchor,
+        reanchor,
+        step_info.clone(),
+        Box::new(on_state),
+    );
     let mut continuation = Continuation::new(&mut problem, settings)?;
     let progress = |p: &Progress| {
         if p.accepted {

@@ -4,6 +4,7 @@
 
 mod composite;
 mod stiff;
+mod traces;
 
 use crate::error::Result;
 use crate::geometry::SurfaceIntegrals;
@@ -17,6 +18,7 @@ use nalgebra::Vector3;
 use std::fmt::Write;
 use std::time::Instant;
 pub use stiff::stiff_cases;
+pub use traces::fluid_traces;
 
 /// One study's markdown and verdict.
 #[derive(Clone, Debug, serde::Serialize)]
