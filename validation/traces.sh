@@ -6,7 +6,7 @@
 #
 #   bash validation/traces.sh fluid      # the two level-4 fluid traces + compare + plot
 #   bash validation/traces.sh speed      # the prolate trace on level 5 (20 steps)
-#   LEVEL=3 bash validation/traces.sh composite   # Φ = 0.15, t̄ = 1e-3 (see below)
+#   LEVEL=3 TBAR=1e-2 bash validation/traces.sh composite   # Φ = 0.15 (see below)
 #
 # Each trace uses one thread (RAYON_NUM_THREADS=1) so that two can run side by side
 # on 2 cores; wall times per step are in the summaries (step_s).
@@ -22,7 +22,7 @@ export RAYON_NUM_THREADS=${RAYON_NUM_THREADS:-1}
 trace() { # name, args...
   local name=$1; shift
   "$V" trace "$@" --out "$RUNS/$name.h5" --force --json \
-    2> "$OUT/$name.log" | tail -1 > "$OUT/$name.json"
+    2> "$OUT/$name.log" | tail -1 > "$OUT/$name.json" || true
 }
 
 case "${1:-fluid}" in
@@ -34,33 +34,46 @@ fluid)
   "$V" plot "$RUNS/prolate-4.h5" "$RUNS/oblate-4.h5" --y energy -o "$OUT/fluid-energy-4.png" --force
   ;;
 composite)
-  # Φ = 0.15, β = 1, ν = 1/3, t̄ = 1e-3 on icosphere $LEVEL: from the flat cap at
+  # Φ = 0.15, β = 1, ν = 1/3, t̄ = $TBAR on icosphere $LEVEL: from the flat cap at
   # v̄ = 0.95, the minimizer's state (it escapes the axisymmetric saddle along its
-  # unstable modes) and the axisymmetric state (stationary), both traced up to
+  # unstable modes) and the axisymmetric saddle (no escape), both traced up to
   # v̄ = 0.995 (through v̄*, where P̄ = 0); the axisymmetric branch's branch points
   # are left along their null vectors, and the branches' energies compared.
   L=${LEVEL:-3}
-  P="--solid-fraction 0.15 --tbar 1e-3 --beta 1"
-  for start in roll:"" axi:--stationary; do
+  T=${TBAR:-1e-2}
+  P="--solid-fraction 0.15 --tbar $T --beta 1"
+  for start in roll:"" axi:"--escapes 0"; do
     name=${start%%:*}; flag=${start#*:}
     "$V" solve --mesh meshes/icosphere-$L.off $P --init flat-cap --vbar 0.95 $flag \
-      -o "$RUNS/comp$L-$name-start.h5" --force --json 2> "$OUT/comp$L-$name-start.log" \
-      | tail -1 > "$OUT/comp$L-$name-start.json" &
+      -o "$RUNS/comp$L-$T-$name-start.h5" --force --json 2> "$OUT/comp$L-$T-$name-start.log" \
+      | tail -1 > "$OUT/comp$L-$T-$name-start.json" &
   done
   wait
-  trace comp$L-roll --from "$RUNS/comp$L-roll-start.h5" --vbar-end 0.995 --ds-max 0.1 --steps 400 --fixed-anchor &
-  trace comp$L-axi --from "$RUNS/comp$L-axi-start.h5" --vbar-end 0.995 --ds-max 0.1 --steps 400 --fixed-anchor &
+  trace comp$L-$T-roll --from "$RUNS/comp$L-$T-roll-start.h5" --vbar-end 0.995 --ds-max 0.3 --steps 300 --fixed-anchor &
+  trace comp$L-$T-axi --from "$RUNS/comp$L-$T-axi-start.h5" --vbar-end 0.995 --ds-max 0.3 --steps 300 --fixed-anchor &
   wait
-  n=$(python3 -c "import json; print(len(json.load(open('$OUT/comp$L-axi.json'))['branch_points']))")
+  n=$(python3 -c "import json; print(len(json.load(open('$OUT/comp$L-$T-axi.json'))['branch_points']))")
+  # Both sides of every branch point (names: switched-plus/-minus, with the point's
+  # index after "switched" from the second point on).
   for k in $(seq 0 $((n - 1))); do
-    trace comp$L-switched-$k --from "$RUNS/comp$L-axi.h5" --branch-point $k --ds 0.02 \
-      --ds-max 0.03 --vbar-end 0.995 --steps 80 || true
-    "$V" compare "$RUNS/comp$L-roll.h5" "$RUNS/comp$L-switched-$k.h5" --json \
-      | tail -1 > "$OUT/comp$L-roll-vs-switched-$k.json" || true
+    tag=$([ "$k" = 0 ] && echo "" || echo "$k")
+    for side in + -; do
+      s=$([ "$side" = + ] && echo plus || echo minus)
+      trace comp$L-$T-switched$tag-$s --from "$RUNS/comp$L-$T-axi.h5" --branch-point $k \
+        --direction $side --ds 0.02 --ds-max 0.3 --vbar-end 0.995 --steps 150 --fixed-anchor &
+    done
+    wait
+    for s in plus minus; do
+      "$V" compare "$RUNS/comp$L-$T-roll.h5" "$RUNS/comp$L-$T-switched$tag-$s.h5" --json \
+        | tail -1 > "$OUT/comp$L-$T-roll-vs-switched$tag-$s.json" || true
+    done
   done
-  "$V" compare "$RUNS/comp$L-roll.h5" "$RUNS/comp$L-axi.h5" --json | tail -1 > "$OUT/comp$L-roll-vs-axi.json" || true
-  "$V" plot "$RUNS"/comp$L-roll.h5 "$RUNS"/comp$L-axi.h5 "$RUNS"/comp$L-switched-*.h5 \
-    --x tension --y energy -o "$OUT/comp$L-energy-tension.png" --force
+  "$V" compare "$RUNS/comp$L-$T-roll.h5" "$RUNS/comp$L-$T-axi.h5" --json | tail -1 > "$OUT/comp$L-$T-roll-vs-axi.json" || true
+  for x in tension vbar; do
+    "$V" plot "$RUNS"/comp$L-$T-roll.h5 "$RUNS"/comp$L-$T-axi.h5 "$RUNS"/comp$L-$T-switched*.h5 \
+      --x $x --y energy -o "$OUT/comp$L-$T-energy-$x.png" --force
+  done
+  python3 validation/summarize_traces.py "$RUNS"/comp$L-$T-*.h5 > "$OUT/comp$L-$T-summary.txt"
   ;;
 speed)
   trace prolate-5 --mesh meshes/icosphere-5.off --init prolate --vbar 0.97 --vbar-end 0.6 --steps 20

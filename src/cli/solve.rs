@@ -167,6 +167,11 @@ pub struct SolveArgs {
     /// the sphere; the default minimizes (escapes saddles towards a stable state).
     #[arg(long)]
     pub(super) stationary: bool,
+    /// Escapes from physical saddles allowed to the minimizer (0 returns the first
+    /// equilibrium it reaches, e.g. the axisymmetric saddle of a composite from the
+    /// flat cap) [default: the solver's].
+    #[arg(long, value_name = "N", conflicts_with = "stationary")]
+    pub(super) escapes: Option<usize>,
 }
 
 impl SolveArgs {
@@ -180,6 +185,9 @@ impl SolveArgs {
             } else {
                 Mode::Minimize
             },
+            max_physical_escapes: self
+                .escapes
+                .unwrap_or(NewtonSettings::default().max_physical_escapes),
             ..NewtonSettings::default()
         }
     }

@@ -299,21 +299,27 @@ pub fn fluid_traces(level: u32, figure: &Path) -> Result<Section> {
     }
     let mut fig = Figure::new(900, 600)
         .title(&format!("fluid branches, icosphere level {level}"))
-        .x_label("reduced volume v̄")
-        .y_label("Ē = E/8πB_f");
+        .x_label("reduced volume v = 3V/(4πR^{3})")
+        .y_label("energy E/8πB_{f}");
     for (name, t) in &traced {
         fig = fig.series(branch_series(name, &t.rows));
         for p in &t.branch_points {
+            // Ē at the point, between the states that bracket it (the point's own
+            // state is not kept by the study).
             let e = t
                 .rows
-                .iter()
-                .min_by(|a, b| {
-                    (a.vbar - p.lambda)
-                        .abs()
-                        .total_cmp(&(b.vbar - p.lambda).abs())
-                })
-                .map_or(f64::NAN, |r| r.energy);
-            fig = fig.special(Marker::new(p.lambda, e, PointKind::BranchPoint, "BP"));
+                .windows(2)
+                .find(|w| (w[0].vbar - p.lambda) * (w[1].vbar - p.lambda) <= 0.0)
+                .map_or(f64::NAN, |w| {
+                    let s = (p.lambda - w[0].vbar) / (w[1].vbar - w[0].vbar);
+                    w[0].energy + s * (w[1].energy - w[0].energy)
+                });
+            fig = fig.special(Marker::new(
+                p.lambda,
+                e,
+                PointKind::BranchPoint,
+                "m = 2 pair",
+            ));
         }
     }
     fig.save(figure)?;
