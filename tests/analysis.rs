@@ -240,8 +240,15 @@ fn analyze_a_solved_composite_and_store_the_features() {
             .1
             .as_f64()
     };
-    assert_eq!(scalar("margin"), number(&s, "margin"));
-    assert_eq!(scalar("turning_angle"), number(&s, "turning_angle"));
+    // The same analysis run twice: equal to round-off (the sampling's parallel sums
+    // are not bitwise reproducible across runs; measured 1 ulp).
+    for name in ["margin", "turning_angle"] {
+        let (stored, shown) = (scalar(name), number(&s, name));
+        assert!(
+            (stored - shown).abs() <= 1e-12 * shown.abs().max(1.0),
+            "{name}: stored {stored} vs {shown}"
+        );
+    }
     let class = &group.strings.iter().find(|(k, _)| k == "class").unwrap().1;
     assert_eq!(class, s["class"].as_str().unwrap());
     let spectra = group.arrays.iter().find(|a| a.name == "spectra").unwrap();

@@ -47,7 +47,7 @@
 use super::bordered::BorderedSystem;
 use super::problem::{ContinuationProblem, InertiaInfo, Scaling};
 use super::record::Rejection;
-use super::space::{dot, Extended};
+use super::space::{axpy, dot, Extended};
 
 /// The linear row `n(x) = ⟨c, x⟩ − offset` (a plain dot product with the covector
 /// c) that completes G to n + 1 equations.
@@ -108,9 +108,6 @@ pub(super) struct Curve<'p, P: ContinuationProblem + ?Sized> {
     bordered: BorderedSystem,
     g: Vec<f64>,
     g_lambda: Vec<f64>,
-    /// The corrector's Newton step and the iterate it starts from (damping).
-    step: Extended,
-    base: Extended,
 }
 
 impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
@@ -127,8 +124,6 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
             bordered: BorderedSystem::new(n),
             g: vec![0.0; n],
             g_lambda: vec![0.0; n],
-            step: Extended::zeros(n),
-            base: Extended::zeros(n),
         }
     }
 
@@ -145,28 +140,14 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
     }
 
     /// Newton on `[G; n] = 0` from `x` (module doc); `x` is left at the solution.
-    ///
-    /// A step that does not lower the residual norm is halved (down to
-    /// `1/2^MAX_HALVINGS`) until it does: full steps whenever they decrease it, so the
-    /// quadratic convergence near a solution is untouched, and a corrector started
-    /// farther away (the vesicle's re-correction after re-anchoring its stabilization,
-    /// whose first full step can double the residual of a thin solid) still descends.
-    /// Without any decrease the full step is kept in the first two iterations (Newton
-    /// from a predictor may rise once) and the correction is rejected afterwards.
     pub fn correct(
         &mut self,
         x: &mut Extended,
         plane: &Hyperplane,
     ) -> Result<Correction, Rejection> {
-        const MAX_HALVINGS: usize = 6;
         let mut previous = f64::INFINITY;
-        // The residual norm at x when the last step's trial already evaluated it.
-        let mut known: Option<f64> = None;
         for iteration in 0.. {
-            let residual = match known.take() {
-                Some(r) => r,
-                None => self.residual_norm(x)?,
-            };
+            let residual = self.residual_norm(x)?;
             if !residual.is_finite() {
                 return Err(Rejection::NonFinite { iteration });
             }
@@ -199,31 +180,10 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
                 -plane.value(x),
                 self.refinement_steps,
             )?;
-            std::mem::swap(&mut self.g, &mut self.step.u);
-            self.step.lambda = delta_lambda;
-            self.base.u.copy_from_slice(&x.u);
-            self.base.lambda = x.lambda;
-            let mut alpha = 1.0;
-            for halving in 0..=MAX_HALVINGS {
-                x.u.copy_from_slice(&self.base.u);
-                x.lambda = self.base.lambda;
-                x.add_scaled(alpha, &self.step);
-                if !x.is_finite() {
-                    return Err(Rejection::NonFinite { iteration });
-                }
-                let r = self.residual_norm(x)?;
-                if r < residual {
-                    known = Some(r);
-                    break;
-                }
-                if halving == MAX_HALVINGS {
-                    // No decrease: the full step (rejected above from the third
-                    // iteration on).
-                    x.u.copy_from_slice(&self.base.u);
-                    x.lambda = self.base.lambda;
-                    x.add_scaled(1.0, &self.step);
-                }
-                alpha *= 0.5;
+            axpy(1.0, &self.g, &mut x.u);
+            x.lambda += delta_lambda;
+            if !x.is_finite() {
+                return Err(Rejection::NonFinite { iteration });
             }
         }
         unreachable!("the loop returns")

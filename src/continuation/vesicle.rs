@@ -60,8 +60,9 @@
 //! fluid's penalty θd̄ is strong and the tangential force it carries at a converged
 //! state large (24 % of the force scale at t̄ = 1e-3, level 3); moving the anchor then
 //! releases that force at once, and the re-correction diverged (measured from the
-//! level-3 t̄ = 1e-3 composite at v̄ = 0.95, also with the damped corrector of
-//! [`super::curve`]). With a fixed anchor the problem stays one smooth homotopy; the
+//! level-3 t̄ = 1e-3 composite at v̄ = 0.95; a corrector that halves steps that
+//! do not lower the residual diverged there too, and slowed the fluid's
+//! re-corrections beyond the iteration limit, so it was not kept). With a fixed anchor the problem stays one smooth homotopy; the
 //! penalty grows with the tangential distance from the start (its energy is each
 //! state's `Equilibrium::stabilization_energy`).
 
