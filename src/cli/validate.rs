@@ -18,7 +18,8 @@ pub enum Suite {
     /// fluid state per branch and one composite sweep at level 3.
     Quick,
     /// Also level 6 geometry, fluid branches at levels 3-4, three t̄ of the composite
-    /// with v̄*, and the stiff cases (about an hour on 2 cores).
+    /// with v̄*, the stiff cases and the mesh-convergence study (about an hour on 2
+    /// cores, more with level 6 in VESICLE_CONVERGENCE_LEVELS).
     Full,
 }
 
@@ -60,6 +61,34 @@ struct Study {
     what: &'static str,
 }
 
+/// The environment variable with the icosphere levels of the convergence study.
+const CONVERGENCE_LEVELS: &str = "VESICLE_CONVERGENCE_LEVELS";
+
+/// The convergence study's levels: 3, 4, 5 unless the environment variable names
+/// others (comma-separated, consecutive and increasing, at least three: the observed
+/// order needs three levels).
+fn convergence_levels(value: Option<String>) -> Result<Vec<u32>> {
+    let Some(value) = value else {
+        return Ok(vec![3, 4, 5]);
+    };
+    let bad = || {
+        Error::Parameter {
+        field: CONVERGENCE_LEVELS,
+        value: value.clone(),
+        allowed: "at least three consecutive increasing icosphere levels in 2..=7, comma-separated (e.g. 3,4,5,6)",
+    }
+    };
+    let levels = value
+        .split(',')
+        .map(|l| l.trim().parse::<u32>().map_err(|_| bad()))
+        .collect::<Result<Vec<u32>>>()?;
+    let consecutive = levels.windows(2).all(|w| w[1] == w[0] + 1);
+    if levels.len() < 3 || !consecutive || levels[0] < 2 || levels[levels.len() - 1] > 7 {
+        return Err(bad());
+    }
+    Ok(levels)
+}
+
 pub fn run(args: &ValidateArgs) -> Result<Report> {
     let path = &args.output;
     if !args.force && path.exists() {
@@ -74,6 +103,11 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         (&[3], &[0.9])
     };
     let composite_tbars: &[f64] = if full { &[1e-1, 1e-2, 1e-3] } else { &[1e-2] };
+    let convergence_levels = convergence_levels(std::env::var(CONVERGENCE_LEVELS).ok())?;
+    let convergence_figure = path
+        .parent()
+        .unwrap_or(std::path::Path::new(""))
+        .join("figures/convergence-error-vs-time.png");
     let plans = vec![
         Plan {
             full_only: false,
@@ -117,13 +151,20 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
             title: "Stiff and extreme cases of the Newton solver",
             what: "Icosphere level 3; composites Φ = 0.15 from the flat cap, fluids from a near-spherical ellipsoid; one minimizing solve each, as `vesicle solve` does (method: module doc of vesicle::report::stiff). Each case must converge or fail with the solver's typed reason, never with a non-finite number; which, and why, is discussed in the closing notes of the Newton issue.",
         },
+        Plan {
+            full_only: true,
+            name: "convergence",
+            run: Box::new(move || report::convergence(&convergence_levels, &convergence_figure)),
+            title: "Error against run time: mesh convergence of Ē, γ̄ and P̄",
+            what: "A pure-fluid prolate at v̄ = 0.8 (from the aspect-1.5 ellipsoid, stationary mode, as in the fluid branches) and a composite Φ = 0.15, t̄ = 1e-2, β = 1 at v̄ = 0.95 (from the flat cap, minimizing: the stable, roll-like state the minimizer reaches by escaping the axisymmetric saddle, which is the physical one; every level must reach n_neg = 0 and the same shape class), each level solved independently, on icosphere levels 3-5 (set VESICLE_CONVERGENCE_LEVELS=3,4,5,6 for level 6). Errors against the axisymmetric reference (fluid only) and the Richardson extrapolation of the three finest levels, the observed order p = log₂ of the ratio of successive differences (levels halve h), the wall time of each solve alone (method: module doc of vesicle::report::convergence). Tolerances: see the verdict below the tables.",
+        },
     ];
     for name in &args.only {
         if !plans.iter().any(|p| p.name == name) {
             return Err(Error::Parameter {
                 field: "only",
                 value: name.clone(),
-                allowed: "sphere-geometry, quadrature, derivatives, fluid-branches, composite-states, stiff-cases",
+                allowed: "sphere-geometry, quadrature, derivatives, fluid-branches, composite-states, stiff-cases, convergence",
             });
         }
     }
@@ -191,4 +232,24 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         return Err(Error::ValidationFailed { failed });
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::convergence_levels;
+
+    #[test]
+    fn convergence_levels_default_and_refusals() {
+        assert_eq!(convergence_levels(None).unwrap(), vec![3, 4, 5]);
+        assert_eq!(
+            convergence_levels(Some("3, 4,5,6".into())).unwrap(),
+            vec![3, 4, 5, 6]
+        );
+        for bad in ["3,4", "3,5,6", "5,4,3", "6,7,8", "1,2,3", "3,x,5", ""] {
+            let err = convergence_levels(Some(bad.into()))
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("VESICLE_CONVERGENCE_LEVELS"), "{bad}: {err}");
+        }
+    }
 }

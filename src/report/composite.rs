@@ -42,20 +42,39 @@ const PRESSURE_TOLERANCE: f64 = 1e-2;
 /// Reduced volumes the upward search for v̄* may visit.
 const VBAR_STAR_MAX: f64 = 0.999;
 
+/// The composite of the studies: a solid cap of Φ = 0.15 with β = 1, ν = 1/3, at
+/// reduced thickness `tbar`.
+pub(super) fn cap_parameters(tbar: f64) -> Parameters {
+    Parameters {
+        solid_fraction: Some(0.15),
+        tbar,
+        beta: 1.0,
+        ..Parameters::default()
+    }
+}
+
 /// One converged state of the study.
-struct Row {
+pub(super) struct Row {
     vbar: f64,
-    eq: Equilibrium,
-    wall_s: f64,
+    pub(super) eq: Equilibrium,
+    /// Of the solve alone (for a march: of all its solves).
+    pub(super) wall_s: f64,
 }
 
 /// The solver of one vesicle and the states it has reached, for warm starts.
-struct Sweep<'a> {
+pub(super) struct Sweep<'a> {
     vesicle: &'a Vesicle,
     solver: NewtonSolver<'a>,
 }
 
 impl<'a> Sweep<'a> {
+    /// The default (minimizing) solver of `vesicle`.
+    pub(super) fn new(vesicle: &'a Vesicle) -> Result<Self> {
+        Ok(Sweep {
+            vesicle,
+            solver: NewtonSolver::new(vesicle, NewtonSettings::default())?,
+        })
+    }
     fn targets(&self, vbar: f64) -> Targets {
         Targets {
             fluid_area: self.vesicle.fluid_area_target,
@@ -68,7 +87,11 @@ impl<'a> Sweep<'a> {
     /// the force scale at t̄ = 1e-3, v̄ = 0.95), and the first solves of a sweep from
     /// there failed even at steps of 8e-5 in v̄. The mode is set by the caller
     /// (minimizing from the flat cap, stationary along sweeps).
-    fn solve(&mut self, from: Option<&Equilibrium>, vbar: f64) -> std::result::Result<Row, String> {
+    pub(super) fn solve(
+        &mut self,
+        from: Option<&Equilibrium>,
+        vbar: f64,
+    ) -> std::result::Result<Row, String> {
         let t = Instant::now();
         let targets = self.targets(vbar);
         let result = match from {
@@ -197,18 +220,10 @@ pub fn composite_states(level: u32, tbars: &[f64], vbars: &[f64]) -> Result<Sect
     let mut passed = true;
     let sphere = icosphere(level)?;
     for &tbar in tbars {
-        let parameters = Parameters {
-            solid_fraction: Some(0.15),
-            tbar,
-            beta: 1.0,
-            ..Parameters::default()
-        };
+        let parameters = cap_parameters(tbar);
         let vesicle = Vesicle::new(&sphere, parameters)?;
         let solid_reference = vesicle.solid.as_ref().map_or(1.0, |s| s.reference_area);
-        let mut sweep = Sweep {
-            vesicle: &vesicle,
-            solver: NewtonSolver::new(&vesicle, NewtonSettings::default())?,
-        };
+        let mut sweep = Sweep::new(&vesicle)?;
         let mut line = |label: String, result: std::result::Result<Row, String>| match result {
             Ok(row) => {
                 let r = vesicle.reduced;

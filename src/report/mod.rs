@@ -3,6 +3,7 @@
 //! stated tolerances were met; the numbers are measured when the command runs.
 
 mod composite;
+mod convergence;
 mod stiff;
 
 use crate::error::Result;
@@ -11,8 +12,10 @@ use crate::mesh::icosphere;
 use crate::model::check::check_derivatives;
 use crate::model::{Parameters, Vesicle};
 use crate::random::SplitMix;
+use crate::solve::newton::{Equilibrium, Failure, Mode, NewtonSettings, NewtonSolver, Targets};
 use crate::subdivision::{LoopSurface, TriangleRule};
 pub use composite::composite_states;
+pub use convergence::{convergence, richardson, Extrapolation};
 use nalgebra::Vector3;
 use std::fmt::Write;
 use std::time::Instant;
@@ -160,6 +163,43 @@ pub fn derivative_checks() -> Result<Section> {
     })
 }
 
+/// A pure-fluid equilibrium solved on the level-`level` icosphere, and the wall time
+/// of the solve alone (not of building the vesicle and the solver).
+struct FluidState {
+    vesicle: Vesicle,
+    result: std::result::Result<Equilibrium, Failure>,
+    wall_s: f64,
+}
+
+/// The fluid state at `vbar` solved from the ellipsoid of height over diameter
+/// `aspect` with the icosphere's area, in the stationary mode: the nearest
+/// equilibrium of any stability, because the oblate branch is unstable above
+/// v̄ ≈ 0.75 (a saddle the minimizer would leave for the prolate), so branches are
+/// followed as stationary points and their stability reported, not imposed.
+fn fluid_state(level: u32, aspect: f64, vbar: f64) -> Result<FluidState> {
+    let ell = icosphere(level)?.ellipsoid(aspect);
+    let vesicle = Vesicle::new(&ell, Parameters::default())?;
+    let settings = NewtonSettings {
+        mode: Mode::Stationary,
+        ..NewtonSettings::default()
+    };
+    let mut solver = NewtonSolver::new(&vesicle, settings)?;
+    let targets = Targets {
+        fluid_area: vesicle.fluid_area_target,
+        volume: vesicle.reduced.volume_at(vbar),
+    };
+    let t = Instant::now();
+    let start = solver.start_at(&ell.vertices);
+    let result = solver.solve(start, targets);
+    let wall_s = t.elapsed().as_secs_f64();
+    drop(solver);
+    Ok(FluidState {
+        vesicle,
+        result,
+        wall_s,
+    })
+}
+
 /// Pure-fluid prolate and oblate equilibria on icospheres against the independent
 /// axisymmetric reference ([`crate::validation::axisymmetric`], 48 modes): relative
 /// energy error per level, Newton iterations, stability and run time. Each state is
@@ -167,7 +207,6 @@ pub fn derivative_checks() -> Result<Section> {
 /// area, in the stationary mode (any stability); a failed solve is reported as such,
 /// not skipped.
 pub fn fluid_branches(levels: &[u32], vbars: &[f64]) -> Result<Section> {
-    use crate::solve::newton::{Mode, NewtonSettings, NewtonSolver, Targets};
     use crate::validation::axisymmetric::{self, Branch};
     let t0 = Instant::now();
     let mut md = String::new();
@@ -181,26 +220,11 @@ pub fn fluid_branches(levels: &[u32], vbars: &[f64]) -> Result<Section> {
         for &vbar in vbars {
             let reference = axisymmetric::solve(branch, vbar, 48).ok();
             for &level in levels {
-                let ell = icosphere(level)?.ellipsoid(aspect);
-                let v = Vesicle::new(&ell, Parameters::default())?;
-                let t = Instant::now();
-                // The oblate branch is unstable above v̄ ≈ 0.75 (a saddle the minimizer
-                // would leave for the prolate), so branches are followed as stationary
-                // points and their stability reported, not imposed.
-                let settings = NewtonSettings {
-                    mode: Mode::Stationary,
-                    ..NewtonSettings::default()
-                };
-                let mut solver = NewtonSolver::new(&v, settings)?;
-                let start = solver.start_at(&ell.vertices);
-                let r = v.reduced;
-                let targets = Targets {
-                    fluid_area: v.fluid_area_target,
-                    volume: r.volume_at(vbar),
-                };
+                let state = fluid_state(level, aspect, vbar)?;
                 let reference_e = reference.as_ref().map(|a| a.energy);
                 let ref_cell = reference_e.map_or("—".to_string(), |e| format!("{e:.8}"));
-                match solver.solve(start, targets) {
+                let (v, r) = (&state.vesicle, state.vesicle.reduced);
+                match state.result {
                     Ok(eq) => {
                         let e = r.energy(eq.energies.bending);
                         let (gb, pb) = (r.tension(eq.state.tension), r.pressure(eq.state.pressure));
@@ -212,13 +236,13 @@ pub fn fluid_branches(levels: &[u32], vbars: &[f64]) -> Result<Section> {
                             2.0 * gb - pb * vbar,
                             eq.n_neg,
                             eq.iterations(),
-                            t.elapsed().as_secs_f64()
+                            state.wall_s
                         )
                         .ok();
                     }
                     Err(f) => {
                         passed = false;
-                        writeln!(md, "| {name} | {vbar} | {level} | {} | failed: {} | {ref_cell} | | | | | | | {:.1} |", v.n_vertices(), f.error, t.elapsed().as_secs_f64()).ok();
+                        writeln!(md, "| {name} | {vbar} | {level} | {} | failed: {} | {ref_cell} | | | | | | | {:.1} |", v.n_vertices(), f.error, state.wall_s).ok();
                     }
                 }
             }
