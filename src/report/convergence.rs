@@ -27,6 +27,19 @@
 //! observed order p = log₂(d₁/d₂) and q∞ = q_L + d₂/(2ᵖ − 1). It is only defined when
 //! the differences shrink with one sign (monotone convergence); otherwise the cells
 //! say so.
+//!
+//! Tolerances, from the first run (levels 3-5, one thread, `RAYON_NUM_THREADS=1
+//! vesicle validate --suite full --only convergence`): the fluid's level-5 Ē was
+//! 7.2e-6 from the reference (bound 1e-4: the level-3 error is 1.5e-5, so the bound
+//! catches a broken discretization, not the last digits), its observed order 1.55
+//! (bound 1.5, the order the brief asked for; γ̄ and P̄ showed 4.0 and 3.9). Against
+//! the reference the fluid errors decrease only with order 0.3-0.4 from level 4 to 5:
+//! the levels converge (self-consistently) to values 6e-6 (Ē) and 2e-5 (γ̄, P̄) off
+//! the reference, a floor not explained here (candidates: the fluid's tangential
+//! stabilization, the quadrature, the reference). The composite failed: levels 3 and
+//! 4 escaped the saddle to the stable roll (Ē = 1.111586, 1.110218), but at level 5
+//! the minimizer stayed on the axisymmetric saddle (n_neg = 2, no escape, class
+//! "cap", Ē = 1.120617, 344 iterations, 1717 s), so there is no monotone triple.
 
 use super::composite::{cap_parameters, Sweep};
 use super::{fluid_state, Section};
