@@ -35,6 +35,10 @@ fn composite_run() -> &'static Path {
                 "1e-2",
                 "--vbar",
                 "0.95",
+                // The first equilibrium from the flat cap, the axisymmetric saddle
+                // (n_neg = 2): an unstable state for the plots and the stability count.
+                "--escapes",
+                "0",
             ],
         )
     })
