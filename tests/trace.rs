@@ -168,6 +168,8 @@ fn oblate_branch_point_is_located_stored_and_switched() {
         "0.95",
         "--vbar-end",
         "0.7",
+        "--eigenvalues",
+        "3",
         "--out",
         arg(&run),
         "--json",
@@ -202,6 +204,17 @@ fn oblate_branch_point_is_located_stored_and_switched() {
     let k = record.scalars.state_before;
     assert!(vbar[k] > vbar_bp && vbar[k + 1] < vbar_bp, "{vbar:?}");
     assert_eq!((n_neg[k], n_neg[k + 1]), (2.0, 0.0));
+    // The stored lowest eigenvalues (--eigenvalues 3) agree with the counts.
+    for (state, negative) in [(k, 2), (k + 1, 0)] {
+        let lambda = file.field(state, "eigenvalues").unwrap().data;
+        assert_eq!(lambda.len(), 3);
+        assert!(lambda.windows(2).all(|w| w[0] <= w[1]), "{lambda:?}");
+        assert_eq!(
+            lambda.iter().filter(|&&l| l < -1e-6).count(),
+            negative,
+            "{lambda:?}"
+        );
+    }
     assert_eq!(record.null_vectors.len(), 2);
     assert_eq!(record.null_vectors[0].len(), 3 * record.state.x.len() + 2);
     let table = file.special_points().unwrap().unwrap();

@@ -43,10 +43,13 @@ use vesicle::continuation::vesicle::{
 };
 use vesicle::continuation::{Flow, Settings, Sign, SwitchDirection};
 use vesicle::error::{check_open_range, Error};
-use vesicle::io::run_file::{RunFile, RunWriter, SpecialPointKind, StateRecord, StateScalars};
+use vesicle::io::run_file::{
+    Array, RunFile, RunWriter, SpecialPointKind, StateRecord, StateScalars,
+};
 use vesicle::io::Scene;
 use vesicle::model::SurfaceSampler;
 use vesicle::solve::newton::{NewtonSolver, Targets};
+use vesicle::stability::Stability;
 
 #[derive(Args, Debug)]
 pub struct TraceArgs {
@@ -94,6 +97,10 @@ pub struct TraceArgs {
     /// vesicle::continuation::vesicle).
     #[arg(long)]
     fixed_anchor: bool,
+    /// Store the K lowest eigenvalues λ̄ = λR⁴/B_f of the physical constrained
+    /// Hessian with every state (array `eigenvalues`, vesicle::stability).
+    #[arg(long, value_name = "K")]
+    eigenvalues: Option<usize>,
     /// Leave the special point K of the --from run onto the new branch.
     #[arg(long, value_name = "K", requires = "from")]
     branch_point: Option<usize>,
@@ -294,6 +301,12 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         )?
     };
     let sampler = SurfaceSampler::new(vesicle)?;
+    // Its own analysis (the solver's is borrowed by the trace).
+    let mut spectrum = match args.eigenvalues {
+        Some(0) => return Err(refused("eigenvalues", 0, "1, 2, ...").into()),
+        Some(k) => Some((k, Stability::new(vesicle).map_err(Error::from)?)),
+        None => None,
+    };
     let mut newton_iterations = Vec::new();
     // Wall time from one accepted state to the next (step, detection, writing).
     let mut step_s = Vec::new();
@@ -355,7 +368,17 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
                 entry["null_eigenvalues"] = record.null_eigenvalues.clone().into();
                 located.push((sc.kind, entry));
             }
-            let record = StateRecord::new(vesicle, &sampler, s.equilibrium, s.vbar)?;
+            let mut record = StateRecord::new(vesicle, &sampler, s.equilibrium, s.vbar)?;
+            if let Some((count, stability)) = spectrum.as_mut() {
+                let lowest = stability
+                    .lowest(&s.equilibrium.state, *count, None)
+                    .map_err(Error::from)?;
+                record.extra_arrays.push(Array {
+                    name: "eigenvalues".into(),
+                    shape: vec![lowest.eigenvalues.len()],
+                    data: lowest.eigenvalues,
+                });
+            }
             let k = writer.append_state(&record)?;
             last_index = Some(k);
             let scalars = StateScalars::of(vesicle, s.equilibrium, s.vbar);
