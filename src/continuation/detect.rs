@@ -106,19 +106,20 @@ impl Sample {
     }
 }
 
-/// The point at σ from a (module doc), with its tangent, and the problem's stability
-/// count when a has one; leaves `G_u` prepared there.
+/// The point at σ from a (module doc), with its tangent, and with `count` the
+/// problem's stability count; leaves `G_u` prepared there.
 fn sample_at<P: ContinuationProblem + ?Sized>(
     curve: &mut Curve<'_, P>,
     a: &Node,
     sigma: f64,
+    count: bool,
 ) -> Result<Sample, Rejection> {
     let mut x = a.x.clone();
     x.add_scaled(sigma, &a.t);
     let plane = Hyperplane::arclength(&curve.scaling, &a.x, &a.t, sigma);
     curve.correct(&mut x, &plane)?;
     let (t, mut inertia) = curve.tangent(&x, Orientation::Along(&a.t))?;
-    if a.inertia.stability.is_some() {
+    if count {
         inertia = curve.with_stability(&x, inertia)?;
     }
     Ok(Sample {
@@ -303,7 +304,7 @@ fn locate_fold<P: ContinuationProblem + ?Sized>(
         hi,
         tolerances.max_iterations,
         |sigma| {
-            let mut c = sample_at(curve, a, sigma)?;
+            let mut c = sample_at(curve, a, sigma, a.inertia.stability.is_some())?;
             c.test = c.t.lambda;
             Ok(c)
         },
@@ -359,23 +360,31 @@ fn locate_branch_points<P: ContinuationProblem + ?Sized>(
     // Ritz values at both ends, the block carried from b (whose factor is the
     // prepared one) to a; or the problem's own lowest eigenvalues.
     let mut block = start_block(&[], n, (change + 2).min(n));
+    // The eigenvalues near zero at x, and the problem's count there when it has one
+    // (its spectrum carries it: no second factorization for the count).
     let eigenvalues_at = |curve: &mut Curve<'_, P>,
                           block: &mut Vec<f64>,
                           x: &Extended,
                           iterations|
-     -> Result<Vec<f64>, Rejection> {
+     -> Result<(Vec<f64>, Option<usize>), Rejection> {
         if own {
             let spectrum = curve.problem.stability(&x.u, x.lambda, wanted)?;
-            Ok(spectrum.map(|s| s.eigenvalues).unwrap_or_default())
+            Ok(spectrum.map_or((Vec::new(), None), |s| (s.eigenvalues, Some(s.n_neg))))
         } else {
             inverse_iterate(curve.problem, block, iterations)?;
-            Ok(ritz_values(curve.problem, block)?)
+            Ok((ritz_values(curve.problem, block)?, None))
         }
     };
-    let ritz_b = eigenvalues_at(curve, &mut block, &b.x, COLD_ITERATIONS).unwrap_or_default();
-    let ritz_a = match curve.prepare(&a.x) {
-        Ok(_) => eigenvalues_at(curve, &mut block, &a.x, WARM_ITERATIONS).unwrap_or_default(),
-        Err(_) => Vec::new(),
+    let ritz_b = eigenvalues_at(curve, &mut block, &b.x, COLD_ITERATIONS)
+        .map(|(values, _)| values)
+        .unwrap_or_default();
+    // The block is carried to a on a's factor; the problem's own spectrum needs none.
+    let ritz_a = if own || curve.prepare(&a.x).is_ok() {
+        eigenvalues_at(curve, &mut block, &a.x, WARM_ITERATIONS)
+            .map(|(values, _)| values)
+            .unwrap_or_default()
+    } else {
+        Vec::new()
     };
     let mut end = Sample::of(b, sigma_of(curve, a, b), f64::NAN);
     end.ritz = ritz_b;
@@ -392,8 +401,10 @@ fn locate_branch_points<P: ContinuationProblem + ?Sized>(
             end.clone(),
             tolerances.max_iterations,
             |sigma| {
-                let mut c = sample_at(curve, a, sigma)?;
-                c.ritz = eigenvalues_at(curve, &mut block, &c.x, WARM_ITERATIONS)?;
+                let mut c = sample_at(curve, a, sigma, false)?;
+                let (values, count) = eigenvalues_at(curve, &mut block, &c.x, WARM_ITERATIONS)?;
+                c.ritz = values;
+                c.inertia.stability = count;
                 c.test = crossing_eigenvalue(&c.ritz, index, c.inertia.count());
                 Ok(c)
             },

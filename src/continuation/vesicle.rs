@@ -299,6 +299,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
                 ..Spectrum::default()
             }));
         }
+        // At most 8 constraints (area, volume, six rigid motions) leave this many free.
         let free = stability.space().dim().saturating_sub(8);
         let lowest = stability
             .lowest(&state, k.min(free).max(1), None)
