@@ -145,7 +145,7 @@ fn summary(run: &RunFile, branch: &Branch, segments: usize) -> Result<RunSummary
         vbar_range: range,
         mesh: header.mesh_name.clone(),
         mesh_level: header.mesh_level,
-        vertices: run.mesh()?.input_points.len(),
+        vertices: run.mesh()?.reference_points.len(),
         quadrature_degree: header.parameters.quadrature_degree,
     })
 }

@@ -57,6 +57,7 @@ use vesicle::model::{Parameters, SurfaceSampler, Vesicle};
 use vesicle::solve::newton::{
     Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver, State, Targets,
 };
+use vesicle::subdivision::refine::subdivide_points;
 
 /// Default aspect ratios (height over diameter) of the ellipsoidal starts.
 const PROLATE_ASPECT: f64 = 1.5;
@@ -172,6 +173,12 @@ pub struct SolveArgs {
     /// flat cap) [default: the solver's].
     #[arg(long, value_name = "N", conflicts_with = "stationary")]
     pub(super) escapes: Option<usize>,
+    /// Loop-subdivide the vesicle's control net N times before the first solve: the
+    /// same limit surface, solid rim and reference on a 4^N times finer net. With
+    /// --init RUN.h5[:STATE] the stored state is subdivided too (exactly: it is a
+    /// state of the finer net), the way thin solids reach fine meshes.
+    #[arg(long, value_name = "N", default_value_t = 0, conflicts_with = "resume")]
+    pub(super) refine: u32,
 }
 
 impl SolveArgs {
@@ -331,6 +338,7 @@ fn fresh_origin(
     inputs: &Inputs,
     parameters: Parameters,
     init: Option<Init>,
+    refinements: u32,
 ) -> Result<Origin, Error> {
     let (init, aspect) = checked_init(init, inputs.aspect, parameters.solid_fraction.is_some())?;
     let Some(mesh_path) = &inputs.mesh else {
@@ -343,7 +351,7 @@ fn fresh_origin(
     let input = read_mesh(mesh_path)?;
     // Vesicle::new makes the flat cap of a composite itself; a fluid takes its shape
     // (and so its area target and R) from the mesh it is given.
-    let vesicle = vesicle_of(&input, aspect, parameters)?;
+    let vesicle = vesicle_of(&input, aspect, parameters, refinements)?;
     Ok(Origin {
         input,
         vesicle,
@@ -402,7 +410,7 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
     let mesh = run.mesh()?;
     if let Some(path) = &inputs.mesh {
         let given_mesh = read_mesh(path)?;
-        if given_mesh.faces != mesh.faces || given_mesh.vertices != mesh.input_points {
+        if given_mesh.faces != mesh.input_faces || given_mesh.vertices != mesh.input_points {
             return Err(RunFileError::Mismatch {
                 path: run.path().into(),
                 field: "mesh".into(),
@@ -416,7 +424,7 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
             .into());
         }
     }
-    let input = TriMesh::new(mesh.input_points, mesh.faces)?;
+    let input = TriMesh::new(mesh.input_points, mesh.input_faces)?;
     Ok((input, run.vesicle()?))
 }
 
@@ -483,14 +491,26 @@ pub(super) fn origin(
                 None => n.saturating_sub(1),
             };
             let stored = run.state(k)?;
-            let (input, vesicle) = run_origin(inputs, &run)?;
+            let (input, mut vesicle) = run_origin(inputs, &run)?;
+            let start = if args.refine == 0 {
+                StartState::Stored(stored.state, stored.anchor, stored.scalars.vbar_target)
+            } else {
+                // The stabilization anchor belongs to the coarse net: the refined
+                // state starts afresh (a new anchor at its own positions).
+                let mut state = stored.state;
+                for _ in 0..args.refine {
+                    state.x = subdivide_points(&vesicle.mesh, &state.x)?;
+                    vesicle = vesicle.refined()?;
+                }
+                StartState::Exact(state)
+            };
             Ok(Origin {
                 input,
                 vesicle,
                 mesh_name: run.header().mesh_name.clone(),
                 init: format!("{}:{k}", shown(path)),
                 aspect: run.header().aspect,
-                start: StartState::Stored(stored.state, stored.anchor, stored.scalars.vbar_target),
+                start,
                 done: Vec::new(),
             })
         }
@@ -498,8 +518,14 @@ pub(super) fn origin(
             inputs,
             args.parameters.parameters(&inputs.layers)?,
             Some(*init),
+            args.refine,
         ),
-        None => fresh_origin(inputs, args.parameters.parameters(&inputs.layers)?, None),
+        None => fresh_origin(
+            inputs,
+            args.parameters.parameters(&inputs.layers)?,
+            None,
+            args.refine,
+        ),
     }
 }
 
@@ -687,6 +713,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     report.put("converged", true)?;
     report.put("mesh", &origin.mesh_name)?;
     report.put("init", &origin.init)?;
+    report.put("refinements", vesicle.refinements)?;
     report.put("out", args.out.as_deref().map(shown))?;
     report.put("stored_states", n_stored)?;
     report.put("skipped", skipped)?;
@@ -749,6 +776,7 @@ fn single_report(
     report.put("converged", true)?;
     report.put("mesh", &origin.mesh_name)?;
     report.put("init", &origin.init)?;
+    report.put("refinements", vesicle.refinements)?;
     report.put("aspect", origin.aspect)?;
     put_scalars(&mut report, &solved.scalars)?;
     report.put("solid_area", vesicle.solid.as_ref().map(|_| e.solid_area))?;

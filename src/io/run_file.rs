@@ -8,9 +8,9 @@
 //! ```text
 //! /                 attributes: format, format_version, program_version, git_commit,
 //!                   command_line, complete, n_states, units, the Parameters, mesh,
-//!                   mesh_level, init, aspect, radius, total_area, fluid_area_target,
-//!                   tolerance, max_iterations
-//! /mesh             faces, face_is_solid, input_points, reference_points,
+//!                   mesh_level, refinements, init, aspect, radius, total_area,
+//!                   fluid_area_target, tolerance, max_iterations
+//! /mesh             faces, face_is_solid, input_points, [input_faces], reference_points,
 //!                   refined_triangles, refined_solid, boundary_edges
 //! /start            control_points + attributes gamma, P: the state the run started from
 //! /states/NNNNNN    control_points, limit_points, surface_points, H, K, strain,
@@ -25,8 +25,8 @@
 //!   solve (`anchor_points`, `anchor_theta`, `anchor_mean_diagonal`; see "exact
 //!   restarts" in [`crate::solve::newton`]), so a state read back is the state that
 //!   was solved and is its own solution again. The vesicle itself is rebuilt from its recipe (the control mesh
-//!   as read, `input_points`, the ellipsoid `aspect` of a fluid start, and the
-//!   Parameters): [`RunFile::vesicle`] rebuilds it and checks the rebuilt initial
+//!   as read, `input_points` and, when refined, `input_faces`, the ellipsoid
+//!   `aspect` of a fluid start, the number of `refinements`, and the Parameters): [`RunFile::vesicle`] rebuilds it and checks the rebuilt initial
 //!   control net against the stored `reference_points` bit for bit.
 //! - **Visible while running, complete when done.** The file is written in place
 //!   under its final name (after checking that it does not exist, or with `force`),
@@ -331,6 +331,9 @@ pub struct RunHeader {
     pub mesh_name: String,
     /// The icosphere level, when the vertex count is that of one (10·4^L + 2).
     pub mesh_level: Option<u32>,
+    /// Global Loop subdivisions of the vesicle built on the input mesh
+    /// ([`Vesicle::refined`]); 0 in files written before it existed.
+    pub refinements: u32,
     /// How the run started: `flat-cap`, `sphere`, `prolate`, `oblate`, or `FILE:K`.
     pub init: String,
     /// Aspect of the ellipsoid the fluid vesicle was built on (part of its recipe).
@@ -364,6 +367,7 @@ impl RunHeader {
             parameters: vesicle.parameters,
             mesh_name,
             mesh_level: (0..=12).find(|&l| 10 * 4usize.pow(l) + 2 == n),
+            refinements: vesicle.refinements,
             init,
             aspect,
             radius: vesicle.reduced.radius,
@@ -392,9 +396,12 @@ pub fn command_line() -> String {
 /// The `/mesh` group.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunMesh {
+    /// The vesicle's control net.
     pub faces: Vec<[u32; 3]>,
-    /// The control mesh as read (the vesicle's recipe, before flat cap or ellipsoid).
+    /// The control mesh as read (the vesicle's recipe, before flat cap, ellipsoid or
+    /// refinement): its points and faces (the same as `faces` unless refined).
     pub input_points: Vec<Vector3<f64>>,
+    pub input_faces: Vec<[u32; 3]>,
     /// The vesicle's initial control net: the flat-cap start (the solid's stress-free
     /// reference) or the fluid's start shape.
     pub reference_points: Vec<Vector3<f64>>,
@@ -411,6 +418,7 @@ impl RunMesh {
         RunMesh {
             faces: vesicle.mesh.faces.clone(),
             input_points: input.vertices.clone(),
+            input_faces: input.faces.clone(),
             reference_points: vesicle.mesh.vertices.clone(),
             face_is_solid: (0..vesicle.surface.n_elements())
                 .map(|e| vesicle.solid.as_ref().is_some_and(|s| s.is_solid[e]))
@@ -429,9 +437,14 @@ pub fn vesicle_of(
     input: &TriMesh,
     aspect: Option<f64>,
     parameters: Parameters,
+    refinements: u32,
 ) -> crate::error::Result<Vesicle> {
     let shape = aspect.map_or_else(|| input.clone(), |a| input.ellipsoid(a));
-    Vesicle::new(&shape, parameters)
+    let mut vesicle = Vesicle::new(&shape, parameters)?;
+    for _ in 0..refinements {
+        vesicle = vesicle.refined()?;
+    }
+    Ok(vesicle)
 }
 
 /// One accepted state to append: the solver's state (x, γ, P unreduced), its
@@ -809,6 +822,7 @@ fn write_header(file: &h5::File, h: &RunHeader) -> h5::Result<()> {
     if let Some(level) = h.mesh_level {
         set_attr(file, "mesh_level", &level)?;
     }
+    set_attr(file, "refinements", &h.refinements)?;
     set_str(file, "init", &h.init)?;
     if let Some(a) = h.aspect {
         set_attr(file, "aspect", &a)?;
@@ -832,6 +846,14 @@ fn write_mesh(file: &h5::File, m: &RunMesh) -> h5::Result<()> {
         &mask(&m.face_is_solid),
     )?;
     put_points(&g, "input_points", &m.input_points)?;
+    if m.input_faces != m.faces {
+        put(
+            &g,
+            "input_faces",
+            &[m.input_faces.len(), 3],
+            &tri(&m.input_faces),
+        )?;
+    }
     put_points(&g, "reference_points", &m.reference_points)?;
     put(
         &g,
@@ -997,8 +1019,15 @@ impl RunFile {
             d.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
         };
         let mesh = (|| -> h5::Result<RunMesh> {
+            let faces = tri(read_u32("faces")?);
+            let input_faces = if g.link_exists("input_faces") {
+                tri(read_u32("input_faces")?)
+            } else {
+                faces.clone()
+            };
             Ok(RunMesh {
-                faces: tri(read_u32("faces")?),
+                faces,
+                input_faces,
                 input_points: points(&g.dataset("input_points")?.read_raw::<f64>()?),
                 reference_points: points(&g.dataset("reference_points")?.read_raw::<f64>()?),
                 face_is_solid: read_mask("face_is_solid")?,
@@ -1026,8 +1055,13 @@ impl RunFile {
     /// reference control net (bitwise).
     pub fn vesicle(&self) -> crate::error::Result<Vesicle> {
         let mesh = self.mesh()?;
-        let input = TriMesh::new(mesh.input_points.clone(), mesh.faces.clone())?;
-        let vesicle = vesicle_of(&input, self.header.aspect, self.header.parameters)?;
+        let input = TriMesh::new(mesh.input_points.clone(), mesh.input_faces.clone())?;
+        let vesicle = vesicle_of(
+            &input,
+            self.header.aspect,
+            self.header.parameters,
+            self.header.refinements,
+        )?;
         if vesicle.mesh.vertices != mesh.reference_points {
             return Err(RunFileError::Mismatch {
                 path: self.path.clone(),
@@ -1369,6 +1403,7 @@ fn read_header(file: &h5::File) -> h5::Result<RunHeader> {
         },
         mesh_name: get_str(file, "mesh")?,
         mesh_level: get_opt(file, "mesh_level")?,
+        refinements: get_opt(file, "refinements")?.unwrap_or(0),
         init: get_str(file, "init")?,
         aspect: get_opt(file, "aspect")?,
         radius: get_attr(file, "radius")?,

@@ -40,6 +40,8 @@ pub use vesicle::{check_solid_fraction, flat_cap_start, Energies, Parameters, Te
 #[derive(Clone, Debug)]
 pub struct SolidPart {
     pub is_solid: Vec<bool>,
+    /// Control points of the stress-free reference (kept to refine the vesicle).
+    pub reference_points: Vec<Vector3<f64>>,
     reference_start: Vec<usize>,
     reference: Vec<ReferenceMetric>,
     /// `A_s0`: area of the stress-free reference configuration.
@@ -80,6 +82,7 @@ impl SolidPart {
         reference_start.push(metrics.len());
         Ok(SolidPart {
             is_solid,
+            reference_points: reference.to_vec(),
             reference_start,
             reference: metrics,
             reference_area: area,

@@ -14,6 +14,19 @@
 //!   the area constraint up to the rim's discretization (with Φ' = Φ it would be
 //!   18% off at Φ = 0.15, too far for a Newton start). Hence Φ < 1/3.
 //!
+//! Refinement ([`Vesicle::refined`]): one global Loop subdivision of the control net,
+//! of the initial shape and of the solid's reference alike, the children of solid
+//! faces solid. The limit surfaces, and so the solid's rim, its reference metric and
+//! A_s0, are those of the coarse vesicle (A_s0 and A_f0 are re-integrated on the finer
+//! elements, so they move by the coarse quadrature error only), while the space of
+//! shapes contains the coarse one: an equilibrium of level L, subdivided, is the start
+//! of level L + 1. This is how thin solids reach fine meshes: a level-4 composite at
+//! t̄ = 1e-3 does not converge from its own flat cap, whose wrinkles must form at
+//! once, but does from the subdivided level-3 equilibrium. The rim stays that of the
+//! level the solid was labelled on (a flat cap built directly on the finer icosphere
+//! would have a smoother one); that is a choice of domain, not an error of the
+//! solution, and the same for every level of a refinement study.
+//!
 //! Moduli: `B_f = 1`, `B_s = β`, `Y = B_s/(t̄ R)²` with `R = sqrt((A_f0 + A_s0)/4π)`,
 //! spontaneous curvature `c0 = c̄0 / R` (on fluid and solid alike).
 
@@ -23,6 +36,7 @@ use crate::energy::{Helfrich, Order, SvkMaterial};
 use crate::error::{check_open_range, Error, Result};
 use crate::geometry::SurfaceIntegrals;
 use crate::mesh::{flat_cap, SolidDomain, TriMesh};
+use crate::subdivision::refine::{loop_subdivide, subdivide_points};
 use crate::subdivision::{LoopSurface, TriangleRule};
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -135,27 +149,61 @@ pub struct Vesicle {
     pub fluid_area_target: f64,
     /// Y, the solid's 2D Young modulus (0 for a pure fluid).
     pub young_modulus: f64,
+    /// Global Loop subdivisions of the control net since it was built on the input
+    /// mesh ([`Vesicle::refined`]); part of the recipe.
+    pub refinements: u32,
 }
 
 impl Vesicle {
     /// Builds the vesicle on a control mesh of the unit sphere (see the module doc).
     pub fn new(sphere: &TriMesh, parameters: Parameters) -> Result<Self> {
         parameters.validate()?;
-        let rule = TriangleRule::dunavant(parameters.quadrature_degree)?;
-        let (mesh, domain) = match parameters.solid_fraction {
+        let (mesh, solid) = match parameters.solid_fraction {
             Some(phi) => {
                 let (shape, domain) = flat_cap_start(sphere, phi)?;
-                (shape, Some(domain))
+                (
+                    shape,
+                    Some((domain.face_is_solid, domain.reference_vertices)),
+                )
             }
             None => (sphere.clone(), None),
         };
+        Self::on_control_net(mesh, solid, parameters, 0)
+    }
+
+    /// The same vesicle on a once Loop-subdivided control net (module doc): the
+    /// initial shape and the solid's reference are subdivided, so their limit
+    /// surfaces are unchanged; the four children of a solid face are solid. Every
+    /// state of this vesicle is a state of the refined one
+    /// ([`crate::subdivision::refine::subdivide_points`]).
+    pub fn refined(&self) -> Result<Self> {
+        let mesh = loop_subdivide(&self.mesh)?;
+        let solid = match &self.solid {
+            Some(s) => Some((
+                s.is_solid.iter().flat_map(|&solid| [solid; 4]).collect(),
+                subdivide_points(&self.mesh, &s.reference_points)?,
+            )),
+            None => None,
+        };
+        Self::on_control_net(mesh, solid, self.parameters, self.refinements + 1)
+    }
+
+    /// The vesicle on a control net `mesh` (its initial shape), with the solid's
+    /// face mask and stress-free reference control points if any.
+    fn on_control_net(
+        mesh: TriMesh,
+        solid: Option<(Vec<bool>, Vec<Vector3<f64>>)>,
+        parameters: Parameters,
+        refinements: u32,
+    ) -> Result<Self> {
+        let rule = TriangleRule::dunavant(parameters.quadrature_degree)?;
         let surface = LoopSurface::new(&mesh, rule)?;
         let assembler = Assembler::new(&surface);
-        let solid = match &domain {
-            Some(d) => Some(Arc::new(SolidPart::new(
+        let solid = match solid {
+            Some((face_is_solid, reference)) => Some(Arc::new(SolidPart::new(
                 &surface,
-                d.face_is_solid.clone(),
-                &d.reference_vertices,
+                face_is_solid,
+                &reference,
             )?)),
             None => None,
         };
@@ -218,6 +266,7 @@ impl Vesicle {
             reduced,
             fluid_area_target,
             young_modulus,
+            refinements,
         })
     }
 

@@ -1,7 +1,9 @@
 //! One global Loop subdivision step of a control mesh: the same limit surface on a
 //! four-times finer control net. Used to check the element evaluation (the limit
 //! surface of a child face must equal the parent's over the child's region) and to
-//! draw smooth pictures.
+//! draw smooth pictures, and to refine a vesicle together with its states
+//! ([`crate::model::Vesicle::refined`]): Loop's spaces are nested, so a state of the
+//! coarse net is exactly a state of the fine one.
 //!
 //! Numbering: old vertices keep their index; the edge point of the k-th sorted
 //! edge `(i < j)` is vertex `n_vertices + k`. Face f has children 4f..4f+3 in the
@@ -48,4 +50,13 @@ pub fn loop_subdivide(mesh: &TriMesh) -> Result<TriMesh, MeshError> {
         faces.extend_from_slice(&[[a, eab, eca], [eab, b, ebc], [eca, ebc, c], [ebc, eca, eab]]);
     }
     TriMesh::new(vertices, faces)
+}
+
+/// The control points of `x` (on the connectivity of `mesh`) after one subdivision
+/// step: the same limit surface on the net of [`loop_subdivide`]`(mesh)`.
+pub fn subdivide_points(
+    mesh: &TriMesh,
+    x: &[Vector3<f64>],
+) -> Result<Vec<Vector3<f64>>, MeshError> {
+    Ok(loop_subdivide(&mesh.with_vertices(x.to_vec()))?.vertices)
 }

@@ -1,0 +1,153 @@
+//! Refinement of a vesicle by global Loop subdivision (`Vesicle::refined`,
+//! `vesicle solve --init RUN.h5 --refine N`): the refined vesicle has the same limit
+//! surface, solid and reference, so a subdivided state has the coarse state's
+//! energies and constraints; an equilibrium of the finer space has no higher energy
+//! than the coarse one (the spaces are nested); and a refined run is rebuilt from
+//! its file exactly.
+
+mod common;
+
+use common::cli::{arg, json, number, scratch, solved, write_icosphere};
+use common::icosphere;
+use common::states::composite;
+use vesicle::io::run_file::RunFile;
+use vesicle::model::{Energies, Vesicle};
+use vesicle::solve::newton::NewtonSettings;
+use vesicle::subdivision::refine::subdivide_points;
+
+/// Largest relative difference of the energies and constrained quantities.
+fn largest_relative_difference(a: &Energies, b: &Energies) -> f64 {
+    let pairs = [
+        (a.bending, b.bending),
+        (a.strain, b.strain),
+        (a.fluid_area, b.fluid_area),
+        (a.solid_area, b.solid_area),
+        (a.volume, b.volume),
+    ];
+    pairs
+        .iter()
+        .filter(|(x, _)| *x != 0.0)
+        .map(|(x, y)| ((x - y) / x).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_subdivided_equilibrium_keeps_its_energies_on_the_refined_vesicle() {
+    let settings = NewtonSettings {
+        tolerance: 1e-9,
+        ..NewtonSettings::default()
+    };
+    let (coarse, eq) = composite(2, 0.05, settings);
+    assert!(
+        eq.energies.strain > 1e-4 * eq.energies.bending,
+        "a strained state"
+    );
+    let fine = coarse.refined().unwrap();
+    assert_eq!(fine.refinements, 1);
+    assert_eq!(fine.n_vertices(), icosphere(3).n_vertices());
+    let coarse_solid = coarse.solid.as_ref().unwrap();
+    let fine_solid = fine.solid.as_ref().unwrap();
+    assert_eq!(
+        fine_solid.n_solid_elements(),
+        4 * coarse_solid.n_solid_elements()
+    );
+    // Same reference limit surface: A_s0 differs by the coarse quadrature error only.
+    let da = (fine_solid.reference_area / coarse_solid.reference_area - 1.0).abs();
+    assert!(da < 1e-6, "reference area moved by {da:e}");
+
+    let x = subdivide_points(&coarse.mesh, &eq.state.x).unwrap();
+    let d = largest_relative_difference(&coarse.energies(&eq.state.x), &fine.energies(&x));
+    assert!(d < 1e-5, "energies of the subdivided state differ by {d:e}");
+    // A different state (not the equilibrium) must differ: the check can fail.
+    let moved: Vec<_> = x.iter().map(|p| 1.01 * p).collect();
+    assert!(
+        largest_relative_difference(&coarse.energies(&eq.state.x), &fine.energies(&moved)) > 1e-3
+    );
+}
+
+#[test]
+fn a_refined_fluid_is_the_same_fluid() {
+    let coarse = Vesicle::new(
+        &icosphere(2).ellipsoid(1.3),
+        vesicle::model::Parameters::default(),
+    )
+    .unwrap();
+    let fine = coarse.refined().unwrap().refined().unwrap();
+    assert_eq!(fine.refinements, 2);
+    let d = (fine.fluid_area_target / coarse.fluid_area_target - 1.0).abs();
+    assert!(d < 1e-6, "area target moved by {d:e}");
+    let x = subdivide_points(&coarse.mesh, &coarse.mesh.vertices).unwrap();
+    let x = subdivide_points(&coarse.refined().unwrap().mesh, &x).unwrap();
+    assert_eq!(x, fine.mesh.vertices, "the initial net is subdivided");
+}
+
+#[test]
+fn solve_refines_a_stored_state_and_the_refined_run_restarts_exactly() {
+    let mesh = scratch("refine-icosphere-2.off");
+    write_icosphere(2, &mesh);
+    let physics = ["--solid-fraction", "0.15", "--tbar", "0.05"];
+    let coarse = solved(
+        "refine-coarse.h5",
+        &[
+            &["--mesh", arg(&mesh), "--vbar", "0.95", "--json"][..],
+            &physics[..],
+        ]
+        .concat(),
+    );
+    let e_coarse = RunFile::open(&coarse)
+        .unwrap()
+        .state(0)
+        .unwrap()
+        .scalars
+        .energy;
+
+    let fine = scratch("refine-fine.h5");
+    let init = format!("{}:0", arg(&coarse));
+    let s = json(&[
+        "solve",
+        "--init",
+        &init,
+        "--refine",
+        "1",
+        "--vbar",
+        "0.95",
+        "-o",
+        arg(&fine),
+        "--json",
+    ]);
+    let run = RunFile::open(&fine).unwrap();
+    assert_eq!(run.header().refinements, 1);
+    assert_eq!(run.header().mesh_level, Some(3));
+    let mesh = run.mesh().unwrap();
+    assert_eq!(
+        mesh.input_points.len(),
+        162,
+        "the recipe keeps the level-2 input"
+    );
+    assert_eq!(mesh.reference_points.len(), 642);
+    // Nested spaces, same constraints: the finer minimum is not above the coarse one
+    // (beyond the quadrature difference of the energies, ~1e-6).
+    let e_fine = number(&s, "energy");
+    assert!(e_fine <= e_coarse + 1e-6, "{e_fine} > {e_coarse}");
+    assert!(
+        number(&s, "iterations") > 0.0,
+        "the refined state is not yet converged"
+    );
+
+    // The refined vesicle is rebuilt from the file (recipe + refinements) bit for bit:
+    // an exact restart takes no iteration.
+    let again = scratch("refine-again.h5");
+    let init = format!("{}:0", arg(&fine));
+    let r = json(&[
+        "solve",
+        "--init",
+        &init,
+        "--vbar",
+        "0.95",
+        "-o",
+        arg(&again),
+        "--json",
+    ]);
+    assert_eq!(number(&r, "iterations"), 0.0, "{r}");
+    assert_eq!(number(&r, "energy"), e_fine);
+}
