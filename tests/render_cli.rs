@@ -229,6 +229,44 @@ fn plot_draws_one_series_per_file() {
 }
 
 #[test]
+fn plot_relative_to_a_branch_subtracts_its_interpolated_energy() {
+    let png = scratch("relative.png");
+    let absolute = json(&["plot", arg(fluid_run()), "-o", arg(&png), "--json"]);
+    let relative = json(&[
+        "plot",
+        arg(fluid_run()),
+        "--relative-to",
+        arg(fluid_run()),
+        "-o",
+        arg(&png),
+        "--force",
+        "--json",
+    ]);
+    let range = |r: &serde_json::Value| -> [f64; 2] {
+        let y = &r["series"][0]["y_range"];
+        [y[0].as_f64().unwrap(), y[1].as_f64().unwrap()]
+    };
+    // At its own states the interpolant is the branch itself.
+    let [lo, hi] = range(&relative);
+    assert!(lo.abs() < 1e-12 && hi.abs() < 1e-12, "{relative}");
+    assert!(range(&absolute)[0] > 1.0, "{absolute}");
+    fails_with(
+        &[
+            "plot",
+            arg(fluid_run()),
+            "--relative-to",
+            arg(fluid_run()),
+            "--y",
+            "tension",
+            "-o",
+            arg(&png),
+            "--force",
+        ],
+        &["relative_to", "--y energy"],
+    );
+}
+
+#[test]
 fn plot_marks_the_special_points_of_a_file_that_has_them() {
     // A copy of the fluid run with a `/special_points` table (docs/hdf5-layout.md):
     // a fold and a branch point, and a row of an unknown kind that is skipped.

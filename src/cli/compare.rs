@@ -61,7 +61,7 @@ struct RunSummary {
 }
 
 /// The branch of a run file: its `/branch` rows in state order.
-fn branch_of(run: &RunFile) -> Result<Branch> {
+pub(super) fn branch_of(run: &RunFile) -> Result<Branch> {
     let column = |name: &str| run.column(name);
     let (vbar, energy, pressure, tension, n_neg, stable) = (
         column("vbar")?,

@@ -10,11 +10,20 @@
 //! stores (docs/conventions.md); the axis labels spell them out, because the picture
 //! font has no macron (v̄ is written v). A column a file lacks (γ̃ of a pure fluid) is
 //! an error naming the file and its columns, not an empty series.
+//!
+//! `--relative-to REF.h5` draws Ē − Ē_REF(v̄) against v̄ instead of Ē: coexisting
+//! branches (roll and fold of a thin solid) differ by 1e-3 of Ē or less, invisible on
+//! Ē itself, and their crossing is where a curve meets zero. Ē_REF is the Hermite
+//! interpolant of [`vesicle::continuation::crossing`] (the one `vesicle compare`
+//! locates crossings on) on REF's first segment monotone in v̄ that holds the state's
+//! v̄; states outside REF's range are left out.
 
+use super::compare::branch_of as branch_of_run;
 use super::{check_overwrite, shown, Report};
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
-use vesicle::error::Result;
+use vesicle::continuation::crossing::Branch;
+use vesicle::error::{Error, Result};
 use vesicle::io::run_file::{BranchColumn, RunFile};
 use vesicle::render::axis::Scale;
 use vesicle::render::canvas::MarkerShape;
@@ -119,6 +128,10 @@ pub struct PlotArgs {
     /// Replace the output file if it exists.
     #[arg(long)]
     force: bool,
+    /// Plot Ē minus the energy of this run's branch at the same v̄ (only with
+    /// --y energy --x vbar; module doc).
+    #[arg(long, value_name = "REF.h5")]
+    relative_to: Option<PathBuf>,
 }
 
 /// One file's branch: points in state order and its special points.
@@ -185,22 +198,68 @@ fn branch_series(label: &str, points: Vec<BranchPoint>) -> Series {
     Series::new(label, points).markers(MarkerShape::Circle)
 }
 
+/// The points of a branch with Ē replaced by Ē − Ē_ref(v̄) (module doc).
+fn relative_points(points: Vec<BranchPoint>, reference: &Branch) -> Result<Vec<BranchPoint>> {
+    let mut relative = Vec::with_capacity(points.len());
+    for p in points {
+        if let Some(e) = reference.energy_at(p.x).map_err(Error::from)? {
+            relative.push(BranchPoint::new(p.x, p.y - e, p.stable));
+        }
+    }
+    Ok(relative)
+}
+
 pub fn run(args: &PlotArgs) -> Result<Report> {
     check_overwrite(&args.out, args.force, &args.runs)?;
     let (x, y) = (Quantity::from(args.x), args.y);
+    let reference = match &args.relative_to {
+        None => None,
+        Some(path) if x == Quantity::Vbar && y == Quantity::Energy => {
+            Some((path, branch_of_run(&RunFile::open(path)?)?))
+        }
+        Some(_) => {
+            return Err(Error::Parameter {
+                field: "relative_to",
+                value: format!("--x {} --y {}", x.column(), y.column()),
+                allowed: "only with --x vbar --y energy",
+            })
+        }
+    };
     let scale = |log: bool| if log { Scale::Log10 } else { Scale::Linear };
     let mut figure = Figure::new(args.width, args.height)
         .x_label(x.label())
-        .y_label(y.label())
+        .y_label(&match &reference {
+            None => y.label().to_string(),
+            Some((path, _)) => format!(
+                "energy minus that of {} (E/8πB_{{f}})",
+                path.file_stem()
+                    .map_or_else(|| shown(path), |s| s.to_string_lossy().into_owned())
+            ),
+        })
         .x_scale(scale(args.log_x))
         .y_scale(scale(args.log_y));
     let mut series = Vec::new();
     for path in &args.runs {
         let (label, points, specials) = branch_of(path, x, y)?;
+        let (points, specials) = match &reference {
+            None => (points, specials),
+            // Special points sit on the absolute curve: not drawn on the relative one.
+            Some((_, r)) => (relative_points(points, r)?, Vec::new()),
+        };
         let mut entry = Report::new(String::new());
         entry.put("run", shown(path))?;
         entry.put("points", points.len())?;
         entry.put("unstable", points.iter().filter(|p| !p.stable).count())?;
+        let ys = points.iter().map(|p| p.y);
+        entry.put(
+            "y_range",
+            (!points.is_empty()).then(|| {
+                [
+                    ys.clone().fold(f64::INFINITY, f64::min),
+                    ys.fold(f64::NEG_INFINITY, f64::max),
+                ]
+            }),
+        )?;
         entry.put("special_points", specials.len())?;
         series.push(entry);
         figure = specials.into_iter().fold(

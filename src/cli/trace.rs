@@ -401,7 +401,19 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             );
             Ok(())
         },
-        |_| Flow::Continue,
+        |p| {
+            // Rejections are the first sign of trouble (a residual floor, a jump
+            // between branches): shown as they happen, not only in the summary.
+            if let Some(why) = &p.rejection {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "  rejected: step from v̄ = {:.8} with ds = {:.3e}: {why}",
+                    p.lambda,
+                    p.ds
+                );
+            }
+            Flow::Continue
+        },
     );
     let n_stored = writer.n_states();
     let trace = match trace {

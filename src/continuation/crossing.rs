@@ -299,6 +299,20 @@ impl<'a> Segment<'a> {
     }
 }
 
+impl Branch {
+    /// Ē at v̄ by the Hermite interpolant of the module doc, on the first segment
+    /// (in trace order) whose v̄ range holds v̄; `None` outside the branch. The
+    /// energy of one branch relative to another (`vesicle plot --relative-to`) is
+    /// read off this: tiny differences between coexisting branches are invisible on
+    /// Ē itself.
+    pub fn energy_at(&self, vbar: f64) -> Result<Option<f64>, CrossingError> {
+        Ok(segments(self)?.iter().find_map(|segment| {
+            let [lo, hi] = segment.range();
+            (lo..=hi).contains(&vbar).then(|| segment.energy(vbar))
+        }))
+    }
+}
+
 /// Checks a branch and splits it into segments monotone in v̄ (module doc).
 fn segments(branch: &Branch) -> Result<Vec<Segment<'_>>, CrossingError> {
     let states = &branch.states;
@@ -662,6 +676,31 @@ mod tests {
         );
         assert!(c.lower.is_none());
         assert!(c.closest.unwrap().energy_difference.abs() < 1e-12);
+    }
+
+    /// `energy_at` is the Hermite interpolant: exact on a cubic energy between the
+    /// states, on the first segment holding v̄ of a folded branch, `None` outside.
+    #[test]
+    fn energy_at_interpolates_on_the_first_segment_holding_vbar() {
+        let e = |v: f64| 1.0 + v * v * v - 0.2 * v;
+        let s = |v: f64| 3.0 * v * v - 0.2;
+        let a = branch("A", &uniform(0.75, 0.55, 6), e, s);
+        for v in [0.55, 0.5512, 0.6, 0.6333, 0.75] {
+            let got = a.energy_at(v).unwrap().unwrap();
+            assert!((got - e(v)).abs() < 1e-13, "{v}: {got} vs {}", e(v));
+        }
+        assert_eq!(a.energy_at(0.76).unwrap(), None);
+        // Folded: up from 0.6 to 0.7, then down to 0.62 on a branch 1 higher.
+        let mut folded = branch("F", &uniform(0.6, 0.7, 5), e, s);
+        let upper = branch("U", &uniform(0.7, 0.62, 5)[1..], |v| e(v) + 1.0, s);
+        let n = folded.states.len();
+        folded.states.extend(upper.states.into_iter().map(|mut st| {
+            st.index += n;
+            st
+        }));
+        let got = folded.energy_at(0.65).unwrap().unwrap();
+        assert!((got - e(0.65)).abs() < 1e-13, "the first segment: {got}");
+        assert!(branch("one", &[0.6], e, s).energy_at(0.6).is_err());
     }
 
     /// A smooth non-polynomial pair: the Hermite root converges as h⁴, and the chord

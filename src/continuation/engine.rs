@@ -336,6 +336,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
                         corrector_iterations: correction.iterations,
                         accepted: true,
                         inertia: next.inertia,
+                        rejection: None,
                     });
                     self.accept(
                         &mut next,
@@ -366,6 +367,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
                         corrector_iterations: 0,
                         accepted: false,
                         inertia: current.inertia,
+                        rejection: Some(rejection.clone()),
                     });
                     ds /= 2.0;
                     shortened = true;

@@ -184,7 +184,7 @@ impl Trace {
 }
 
 /// Shown to the progress callback after every accepted or rejected step.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Progress {
     /// Accepted steps so far (including this one if `accepted`).
     pub step: usize,
@@ -196,6 +196,8 @@ pub struct Progress {
     pub corrector_iterations: usize,
     pub accepted: bool,
     pub inertia: InertiaInfo,
+    /// Why a rejected step was rejected (`None` when accepted).
+    pub rejection: Option<Rejection>,
 }
 
 /// The progress callback's answer.

@@ -161,6 +161,14 @@ pub struct StabilitySettings {
     pub krylov_dimension: usize,
     /// Lanczos convergence: ‖Op y − θ y‖_M ≤ tolerance |θ|.
     pub tolerance: f64,
+    /// A Ritz pair is accepted when its residual on the original problem (Weinstein's
+    /// bound on its eigenvalue's error) is at most this times max(|λ|, B_f/R⁴). Not
+    /// √tolerance: the shift-invert of a thin solid's Hessian (Y R²/B_f ~ 1e6 beside
+    /// the fluid's 1) cannot reach it in double precision (measured: residual 1.6e-4
+    /// B_f/R⁴ at λ̄ = 25.9, level-4 composite, t̄ = 1e-3, Lanczos converged to 1e-12
+    /// in its own metric), while an eigenvalue known to 1e-4 of its size is more than
+    /// stability needs; the residuals are reported with the pairs.
+    pub max_relative_residual: f64,
     /// Restarts allowed per Lanczos run.
     pub max_restarts: usize,
     /// Lanczos runs (start vectors) allowed to satisfy the inertia certificate.
@@ -174,6 +182,7 @@ impl Default for StabilitySettings {
             rigid_fraction: 1e-3,
             krylov_dimension: 30,
             tolerance: 1e-12,
+            max_relative_residual: 1e-4,
             max_restarts: 100,
             max_start_vectors: 8,
         }
@@ -714,7 +723,7 @@ impl<'a> Stability<'a> {
                 let lambda = pole.shift + 1.0 / theta;
                 // Weinstein: an exact eigenvalue lies within the residual of λ.
                 let residual = self.residual(&problem, lambda, &y);
-                let bound = self.settings.tolerance.sqrt() * lambda.abs().max(unit);
+                let bound = self.settings.max_relative_residual * lambda.abs().max(unit);
                 if residual.is_nan() || residual > bound {
                     return Err(StabilityError::Inaccurate {
                         eigenvalue: lambda / unit,
