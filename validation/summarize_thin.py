@@ -111,6 +111,36 @@ for level in (4, 5):
             f"{sorted(set(n.tolist()))} | {ended} | {points or '—'} |"
         )
 
+f = run("comp5r-3e-4-A")
+if f is not None and f.attrs["n_states"] >= 2:
+    b = f["branch"]
+    v, g, n = b["vbar"][:], b["tension"][:], b["n_neg"][:].astype(int)
+    points = "; ".join(
+        f"{KIND.get(int(p['kind']), '?')} {p['vbar']:.6f}, {p['tension']:.2f}, {int(p['n_neg_before'])}→{int(p['n_neg_after'])}"
+        for p in special_points(f)[:6]
+    )
+    print(
+        f"| 5 | A, t̄ = 3e-4 | edge-fold branch of the thinner solid (from validation/runs/chain5-3e-4.h5) | {len(v)} | "
+        f"{v.min():.5f}..{v.max():.5f} | {g.min():.2f}..{g.max():.2f} | {sorted(set(n.tolist()))} | "
+        f"{(summary('comp5r-3e-4-A') or {}).get('stop', 'failed step (log)')} | {points or '—'} |"
+    )
+
+print("\n## Zero pressure\n")
+print("v̄* where P̄ = 0 along a branch (linear interpolation between the bracketing states), with Ē and γ̄ there.\n")
+print("| level | branch | v̄* | Ē | γ̄ |")
+print("|---|---|---|---|---|")
+for level in (4, 5):
+    for suffix, label, _ in BRANCHES:
+        f = run(f"comp{level}r-{T}-{suffix}")
+        if f is None or f.attrs["n_states"] < 2:
+            continue
+        b = f["branch"]
+        v, p, e, g = (b[c][:] for c in ("vbar", "pressure", "energy", "tension"))
+        for i in np.nonzero(np.sign(p[:-1]) != np.sign(p[1:]))[0]:
+            w = p[i] / (p[i] - p[i + 1])
+            lerp = lambda x: x[i] + w * (x[i + 1] - x[i])
+            print(f"| {level} | {label} ({suffix}) | {lerp(v):.5f} | {lerp(e):.7f} | {lerp(g):.3f} |")
+
 print("\n## Energy crossings (first-order transitions)\n")
 print(
     "From `vesicle compare A.h5 B.h5 --json` (Hermite interpolation with dĒ/dv̄ = P̄/6; "
@@ -131,6 +161,33 @@ for level in (4, 5):
                 f"| {level} | A, {other} | {c['vbar']:.6f} | {c['vbar_uncertainty']:.1e} | {c['energy']:.7f} | "
                 f"{c['tension_a']:.2f} | {c['tension_b']:.2f} | {c['lower_below']} → {c['lower_above']} |"
             )
+
+print("\n## How fine a mesh the thin solid needs\n")
+print(
+    "The same composite at v̄ = 0.95 solved on level 3 from the flat cap and refined to levels 4 and 5 "
+    "(`TOL=1e-8 bash validation/tbar_chain.sh 3e-4 1e-4`; t̄ = 1e-3 is the A start of this page). "
+    "ΔĒ is the change from the next coarser level: at a resolved t̄ it falls fast with the level.\n"
+)
+print("| t̄ | level | vertices | Ē | ΔĒ | γ̄ | n_neg | Newton iterations |")
+print("|---|---|---|---|---|---|---|---|")
+for t, names in [(T, [f"comp3-{T}-A-start", f"comp4r-{T}-start", f"comp5r-{T}-start"])] + [
+    (t, [f"chain{L}-{t}" for L in (3, 4, 5)]) for t in ("3e-4", "1e-4")
+]:
+    previous = None
+    for name in names:
+        f = run(name)
+        if f is None or f.attrs["n_states"] == 0:
+            print(f"| {t} | {name} | | not converged (log: validation/traces/{name}.log) | | | | |")
+            previous = None
+            continue
+        b = f["branch"]
+        e = b["energy"][0]
+        d = f"{e - previous:+.2e}" if previous is not None else ""
+        print(
+            f"| {t} | {f.attrs.get('mesh_level', '?')} | {f['mesh/reference_points'].shape[0]} | {e:.7f} | {d} | "
+            f"{b['tension'][0]:.3f} | {int(b['n_neg'][0])} | {int(b['iterations'][0])} |"
+        )
+        previous = e
 
 print("\n## Speed\n")
 print("| run | level | accepted steps | rejected | median s/step | median Newton its/step |")

@@ -118,10 +118,17 @@ print(int(np.argmin(np.where(n >= 1, abs(v - 0.9762), np.inf))))")
   trace comp4r-$T-E-up --from "$RUNS/comp4r-$T-E-start.h5" --tolerance 1e-9 $up &
   wait
   trace comp5r-$T-E-down --from "$RUNS/comp5r-$T-E-start.h5" --tolerance 1e-8 $down &
+  trace comp5r-$T-E-up --from "$RUNS/comp5r-$T-E-start.h5" --tolerance 1e-8 $up &
   solve comp4r-$T-E2-start --init "$RUNS/comp4r-$T-E-down.h5:20" --vbar 0.9723 --stationary --tolerance 1e-9
   trace comp4r-$T-E2-down --from "$RUNS/comp4r-$T-E2-start.h5" --tolerance 1e-9 --vbar-end 0.95 \
-    --ds-max 0.1 --ds-min 1e-9 --steps 90 --fixed-anchor --eigenvalues 4
+    --ds-max 0.1 --ds-min 1e-9 --steps 110 --fixed-anchor --eigenvalues 4
   wait
+  # The thinnest t̄ resolved at level 5 (TOL=1e-8 bash validation/tbar_chain.sh 3e-4 1e-4
+  # first): its edge-fold branch up to its first stability change.
+  if [ -f "$RUNS/chain5-3e-4.h5" ]; then
+    trace comp5r-3e-4-A --from "$RUNS/chain5-3e-4.h5" --tolerance 2e-8 --vbar-end 0.99 \
+      --ds-max 0.3 --steps 120 --fixed-anchor
+  fi
   for L in 4 5; do
     for b in E-down B-down; do
       if [ -f "$RUNS/comp${L}r-$T-$b.h5" ]; then

@@ -215,6 +215,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
     )
     .ok();
     writeln!(md, "Assembly speed is benchmarked separately: `cargo bench --bench assembly`, results in validation/ASSEMBLY.md.\n").ok();
+    writeln!(md, "Longer studies have their own pages, each with the command that made it: validation/TRACES.md (fluid branches traced at level 4, `--only fluid-traces`), validation/CONVERGENCE.md (error against run time, `--only convergence`), validation/THIN.md (the thin solid t̄ = 1e-3 on levels 4-5: branches, stability changes, the edge-fold/polygonal-fold crossing; `bash validation/traces.sh thin`).\n").ok();
     for s in &studies {
         writeln!(
             md,

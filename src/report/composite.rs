@@ -27,7 +27,7 @@ use super::Section;
 use crate::error::Result;
 use crate::mesh::icosphere;
 use crate::model::{Parameters, Vesicle};
-use crate::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver, Targets};
+use crate::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver, State, Targets};
 use std::fmt::Write;
 use std::time::Instant;
 
@@ -102,6 +102,24 @@ impl<'a> Sweep<'a> {
             }
         };
         result
+            .map(|eq| Row {
+                vbar,
+                eq,
+                wall_s: t.elapsed().as_secs_f64(),
+            })
+            .map_err(|f| f.to_string())
+    }
+    /// A solve from `start` (e.g. a coarser level's equilibrium, subdivided) with a
+    /// fresh anchor at it.
+    pub(super) fn solve_from(
+        &mut self,
+        start: State,
+        vbar: f64,
+    ) -> std::result::Result<Row, String> {
+        let t = Instant::now();
+        let targets = self.targets(vbar);
+        self.solver
+            .solve(start, targets)
             .map(|eq| Row {
                 vbar,
                 eq,

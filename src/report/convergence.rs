@@ -7,19 +7,25 @@
 //!   it (from the aspect-1.5 ellipsoid, stationary mode). It has an independent
 //!   reference, the axisymmetric solution of [`crate::validation::axisymmetric`]
 //!   (48 sine modes, converged to ~1e-14), against which the error is exact;
-//! - a composite (Φ = 0.15, t̄ = 1e-2, β = 1, ν = 1/3) at v̄ = 0.95, solved as
-//!   [`super::composite_states`] solves it (from the flat cap, minimizing). The
-//!   minimizer converges first to the axisymmetric saddle (n_neg = 2, an m = 2 pair)
-//!   and then escapes it to the stable, roll-like quasi-prolate
-//!   ([`crate::solve::newton`], step 4). The stable state is the physical one, and
-//!   it is what this study measures: every level must end with n_neg = 0 and the
-//!   same shape class ([`crate::analysis::analyze`]); a level that lands elsewhere
-//!   is reported as it is and fails the study. No axisymmetric reference exists.
+//! - a composite (Φ = 0.15, t̄ = 1e-2, β = 1, ν = 1/3) at v̄ = 0.95. The coarsest
+//!   level is solved as [`super::composite_states`] solves it (from the flat cap,
+//!   minimizing: the minimizer converges first to the axisymmetric saddle, n_neg = 2,
+//!   and escapes it to the stable, roll-like quasi-prolate, [`crate::solve::newton`]
+//!   step 4); every finer level is its coarser neighbour refined
+//!   ([`Vesicle::refined`]) and solved from the coarser equilibrium, subdivided. So
+//!   the solid's rim and reference are those labelled on the coarsest level at every
+//!   level: the levels discretize one continuous problem, and the differences are
+//!   discretization error alone (with each level's own flat cap, the rim moves with
+//!   the level, and level 5 stayed on the saddle: see below). Every level must end
+//!   with n_neg = 0 and the same shape class ([`crate::analysis::analyze`]); a level
+//!   that lands elsewhere is reported as it is and fails the study. No axisymmetric
+//!   reference exists.
 //!
-//! Each level is solved independently from the same kind of start, so a level's wall
-//! time is the whole cost of its accuracy (a warm start from the coarser level would
-//! charge the coarser solves to it too). The time is of the solve alone (not of
-//! building the Loop tables and the solver), on the threads of the rayon pool.
+//! The fluid's levels are solved independently from the same kind of start, so a
+//! level's wall time is the whole cost of its accuracy; the composite's is the sum
+//! over the levels up to it (its start is the coarser solution). The time is of the
+//! solves alone (not of building the Loop tables and the solver), on the threads of
+//! the rayon pool.
 //!
 //! The converged value q∞ is the Richardson extrapolation of the three finest levels
 //! ([`richardson`]): icosphere levels halve the mesh size h, so with q_L = q∞ + C hᴾ
@@ -36,10 +42,11 @@
 //! the reference the fluid errors decrease only with order 0.3-0.4 from level 4 to 5:
 //! the levels converge (self-consistently) to values 6e-6 (Ē) and 2e-5 (γ̄, P̄) off
 //! the reference, a floor not explained here (candidates: the fluid's tangential
-//! stabilization, the quadrature, the reference). The composite failed: levels 3 and
-//! 4 escaped the saddle to the stable roll (Ē = 1.111586, 1.110218), but at level 5
-//! the minimizer stayed on the axisymmetric saddle (n_neg = 2, no escape, class
-//! "cap", Ē = 1.120617, 344 iterations, 1717 s), so there is no monotone triple.
+//! stabilization, the quadrature, the reference). The composite, each level from its
+//! own flat cap, failed: levels 3 and 4 escaped the saddle to the stable roll
+//! (Ē = 1.111586, 1.110218), but at level 5 the minimizer stayed on the axisymmetric
+//! saddle (n_neg = 2, no escape, class "cap", Ē = 1.120617, 344 iterations, 1717 s),
+//! so there was no monotone triple; hence the refinement.
 
 use super::composite::{cap_parameters, Sweep};
 use super::{fluid_state, Section};
@@ -48,7 +55,8 @@ use crate::mesh::icosphere;
 use crate::model::Vesicle;
 use crate::render::canvas::MarkerShape;
 use crate::render::plot::{Figure, Scale, Series};
-use crate::solve::newton::Equilibrium;
+use crate::solve::newton::{Equilibrium, State};
+use crate::subdivision::refine::subdivide_points;
 use crate::validation::axisymmetric::{self, Branch};
 use std::fmt::Write;
 use std::path::Path;
@@ -183,19 +191,38 @@ fn prolate(levels: &[u32]) -> Result<Case> {
 
 fn composite(levels: &[u32]) -> Result<Case> {
     let mut out = Vec::new();
-    for &level in levels {
-        let vesicle = Vesicle::new(&icosphere(level)?, cap_parameters(COMPOSITE_TBAR))?;
-        let t = Instant::now();
-        let row = Sweep::new(&vesicle)?.solve(None, COMPOSITE_VBAR);
+    let mut vesicle = Vesicle::new(&icosphere(levels[0])?, cap_parameters(COMPOSITE_TBAR))?;
+    // The coarser level's equilibrium, subdivided onto the current net.
+    let mut start: Option<State> = None;
+    let mut cumulative = 0.0;
+    for (i, &level) in levels.iter().enumerate() {
+        if i > 0 {
+            let finer = vesicle.refined()?;
+            start = match start {
+                Some(s) => Some(State {
+                    x: subdivide_points(&vesicle.mesh, &s.x)?,
+                    ..s
+                }),
+                None => None,
+            };
+            vesicle = finer;
+        }
+        let mut sweep = Sweep::new(&vesicle)?;
+        let row = match start.take() {
+            Some(s) => sweep.solve_from(s, COMPOSITE_VBAR),
+            None => sweep.solve(None, COMPOSITE_VBAR),
+        };
+        cumulative += row.as_ref().map_or(0.0, |r| r.wall_s);
+        start = row.as_ref().ok().map(|r| r.eq.state.clone());
         out.push(Level {
             level,
             vertices: vesicle.n_vertices(),
-            outcome: row.map(|row| measured(&vesicle, level, &row.eq, row.wall_s)),
-            wall_s: t.elapsed().as_secs_f64(),
+            outcome: row.map(|row| measured(&vesicle, level, &row.eq, cumulative)),
+            wall_s: cumulative,
         });
     }
     Ok(Case {
-        name: "Composite Φ = 0.15, t̄ = 1e-2, v̄ = 0.95",
+        name: "Composite Φ = 0.15, t̄ = 1e-2, v̄ = 0.95 (levels by refinement)",
         short: "composite",
         levels: out,
         reference: None,
