@@ -6,15 +6,15 @@
 
 mod common;
 
+use common::dense::dense_eigenvalues;
 use common::states::{composite, fluid_to};
 use common::Rng;
-use faer::{Mat, Side};
 use nalgebra::Vector3;
 use vesicle::energy::Order;
 use vesicle::model::Vesicle;
 use vesicle::solve::linear::symmetric_product;
 use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings, State};
-use vesicle::stability::{ReducedProblem, Stability, StabilityError, StabilitySettings};
+use vesicle::stability::{Stability, StabilityError, StabilitySettings};
 
 fn flat(u: &[Vector3<f64>]) -> Vec<f64> {
     u.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
@@ -22,33 +22,6 @@ fn flat(u: &[Vector3<f64>]) -> Vec<f64> {
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// Eigenvalues (reduced, ascending) of H q = λ M q on the constraint subspace, dense:
-/// with M diagonal its Cholesky factor is M^{1/2}, so the pencil is the symmetric
-/// M^{-1/2} H M^{-1/2} on the orthogonal complement of M^{1/2}·constraints, whose
-/// basis is the trailing columns of a full QR.
-fn dense_eigenvalues(stability: &Stability, p: &ReducedProblem) -> Vec<f64> {
-    let space = stability.space();
-    let n = space.dim();
-    let m = p.constraints.len();
-    let root: Vec<f64> = p.mass.iter().map(|x| x.sqrt()).collect();
-    let mut a = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        for q in space.col_ptr()[j]..space.col_ptr()[j + 1] {
-            let i = space.row_idx()[q];
-            let v = p.hessian[q] / (root[i] * root[j]);
-            a[(i, j)] = v;
-            a[(j, i)] = v;
-        }
-    }
-    let y = Mat::<f64>::from_fn(n, m, |i, c| p.constraints[c][i] * root[i]);
-    let q = y.qr().compute_Q();
-    let null = q.subcols(m, n - m);
-    let reduced = null.transpose() * &a * null;
-    let eigen = reduced.self_adjoint_eigen(Side::Lower).unwrap();
-    let s = eigen.S();
-    (0..n - m).map(|i| s[i] / p.unit).collect()
 }
 
 /// The lowest six Lanczos eigenvalues against the dense ones, the count n_neg

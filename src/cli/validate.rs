@@ -157,8 +157,8 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
             full_only: true,
             name: "stiff-cases",
             run: Box::new(|| report::stiff_cases(3)),
-            title: "Stiff and extreme cases of the Newton solver",
-            what: "Icosphere level 3; composites Φ = 0.15 from the flat cap, fluids from a near-spherical ellipsoid; one minimizing solve each, as `vesicle solve` does (method: module doc of vesicle::report::stiff). Each case must converge or fail with the solver's typed reason, never with a non-finite number; which, and why, is discussed in the closing notes of the Newton issue.",
+            title: "Stiff and extreme cases of the Newton solver, condition estimates and membrane locking",
+            what: "Icosphere level 3 (Φ = 0.01 on level 4: level 3 gives it too few solid faces); composites Φ = 0.15, β = 1, t̄ = 1e-2, ν = 1/3 from the flat cap unless the case says otherwise, fluids from a near-spherical ellipsoid; one minimizing solve each, as `vesicle solve` does. Each case must converge to a sound state (finite numbers, relative residual below 1e-10, the solid's area within 1% of its reference or at the linear-elastic strain) or fail with the solver's typed reason, never with a non-finite number. κ = λ_max/min|λ| of the constrained, mass-weighted physical Hessian (the operator of the stability analysis; λ_max by Lanczos, min|λ| from the certified lowest eigenvalues, in B_f/R⁴), computed for every converged state. Membrane locking: the composite roll (v̄ = 0.95) followed from t̄ = 1e-2 down to 1e-5 by warm restarts on levels 3 and 4; a locking-free discretization keeps Ē bounded with E_strain → 0 as t̄ → 0. Method and discussion: module doc of vesicle::report::stiff.",
         },
         Plan {
             full_only: true,

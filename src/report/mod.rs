@@ -4,7 +4,7 @@
 
 mod composite;
 mod convergence;
-mod stiff;
+pub mod stiff;
 mod traces;
 
 use crate::error::Result;

@@ -133,11 +133,17 @@
 //! Lanczos step (30–80 for k = 6). Measured (2 shared cores): level 3 (642
 //! vertices) 0.04–0.17 s, level 4 (2,562) 0.43 s for `lowest(k = 6)`.
 //!
+//! # Condition estimate (`condition.rs`)
+//! κ = λ_max/min|λ| of the same pencil, λ_max by Lanczos on the unshifted operator
+//! (no factorization): [`Stability::condition`].
+//!
 //! [`Vesicle::fluid_vertices`]: crate::model::Vesicle::fluid_vertices
 
+mod condition;
 mod lanczos;
 pub mod reduced;
 
+pub use condition::{Condition, LARGEST_TOLERANCE, LOWEST_TOLERANCE};
 pub use reduced::ReducedSpace;
 
 use crate::assembly::Assembly;

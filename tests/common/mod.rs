@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod cli;
+pub mod dense;
 pub mod reference;
 pub mod states;
 
