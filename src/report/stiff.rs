@@ -30,7 +30,12 @@
 //! direct deflation to v̄ = 0.6 wanders (residual 0.6) and the sweep converges down
 //! to v̄ = 0.65 and fails at 0.6 with an inertia-control failure; the other cases
 //! converge to stable states with κ from 4e3 (v̄ = 0.999, where the large tension
-//! stiffens the lowest mode) to 7e6 (Φ = 0.3).
+//! stiffens the lowest mode) to 7e6 (Φ = 0.3). The sweep's v̄ = 0.65 state
+//! (converged, n_neg = 0, solid area within 0.13%) has λ̄_max = 4e10, 4e4 times that
+//! of every other t̄ = 1e-2 state: the deflated shape has squeezed part of the mesh
+//! (λ_max per unit area grows as the smallest element shrinks), which κ = 1.2e10
+//! exposes and the residual does not; such a state converges but its
+//! discretization should be checked (or the mesh refined) before it is trusted.
 //!
 //! # Condition estimate
 //! κ = λ_max/min|λ| of the constrained, mass-weighted physical Hessian, the operator
