@@ -32,10 +32,17 @@
 //! converge to stable states with κ from 4e3 (v̄ = 0.999, where the large tension
 //! stiffens the lowest mode) to 7e6 (Φ = 0.3). The sweep's v̄ = 0.65 state
 //! (converged, n_neg = 0, solid area within 0.13%) has λ̄_max = 4e10, 4e4 times that
-//! of every other t̄ = 1e-2 state: the deflated shape has squeezed part of the mesh
-//! (λ_max per unit area grows as the smallest element shrinks), which κ = 1.2e10
-//! exposes and the residual does not; such a state converges but its
-//! discretization should be checked (or the mesh refined) before it is trusted.
+//! of every other t̄ = 1e-2 state: the fluid's control net has collapsed locally.
+//! Along the sweep (v̄ = 0.95, 0.9, …, 0.65) λ̄_max = 1.07e6, 1.07e6, 5.7e6, 2.0e7,
+//! 1.9e8, 3.9e9, 4.1e10 while the smallest control triangle (always a fluid one)
+//! shrinks from 0.35 to 0.20, 0.091, 0.032, 0.016, 0.0098, 0.0042 of the mean
+//! (measured with a throw-away probe over [`warm_sequence`]): λ_max per unit area
+//! grows as the smallest element shrinks. κ = 1.2e10 exposes what the residual
+//! (5.7e-12) does not; such a state converges, but its energy (Ē = 1.848) carries
+//! the error of a distorted mesh and should not be trusted without a remeshed or
+//! refined check. Each minimizing solve of the sweep re-anchors the fluid's
+//! tangential stabilization at its start, so nothing holds the fluid net's quality
+//! over many large steps.
 //!
 //! # Condition estimate
 //! κ = λ_max/min|λ| of the constrained, mass-weighted physical Hessian, the operator
