@@ -206,3 +206,74 @@ print("\n## Figures\n")
 for level in (4, 5):
     print(f"- `validation/figures/thin{level}-{T}-energy.png`: Ē − Ē_A(v̄) of every branch at level {level} (`vesicle plot --relative-to`), dashed where unstable.")
 print(f"- `validation/figures/thin5-{T}-A-crossing.png`, `thin5-{T}-E-crossing.png`: the two states at the level-5 crossing (coloured by H R, solid rim drawn), views z and iso.")
+
+
+def first_point(name, kind):
+    for p in special_points(run(name)):
+        if int(p["kind"]) == kind:
+            return p
+    return None
+
+
+print("\n## What the tables show\n")
+for level in (4, 5):
+    bp = first_point(f"comp{level}r-{T}-A", 1)
+    fold = first_point(f"comp{level}r-{T}-E-down", 0) or first_point(f"comp{level}r-{T}-E2-down", 0)
+    s = summary(f"comp{level}r-{T}-A-vs-E-down")
+    cross = s["crossings"][0] if s and s["crossings"] else None
+    parts = [f"**Level {level}.**"]
+    if bp is not None:
+        parts.append(
+            f"The edge-fold branch A (two folds on opposite edges of the solid) is stable from v̄ = 0.95 "
+            f"up to its branch point at v̄ = {bp['vbar']:.6f} (γ̄ = {bp['tension']:.2f}), where n_neg goes "
+            f"{int(bp['n_neg_before'])} → {int(bp['n_neg_after'])}."
+        )
+    if fold is not None:
+        parts.append(
+            f"The polygonal-fold branch E (three folds) is stable from its fold at v̄ = {fold['vbar']:.6f} "
+            f"(γ̄ = {fold['tension']:.2f}) upwards."
+        )
+    if cross is not None:
+        parts.append(
+            f"Their energies cross at v̄ = {cross['vbar']:.6f} (γ̄ = {cross['tension_a']:.2f} on A, "
+            f"{cross['tension_b']:.2f} on E): A is lower below, E above, so the transition is "
+            f"discontinuous (first order), with both states stable on either side of it."
+        )
+    if bp is not None and fold is not None:
+        parts.append(
+            f"Between E's fold and A's branch point, v̄ ∈ [{fold['vbar']:.5f}, {bp['vbar']:.5f}], the two "
+            f"coexist (hysteresis): inflating from A, the vesicle stays on A past the crossing until A "
+            f"loses stability; deflating from E, it stays on E until E's fold."
+        )
+    print(" ".join(parts) + "\n")
+a4, e2 = run(f"comp4r-{T}-A"), run(f"comp4r-{T}-E2-down")
+e2_folds = [p for p in special_points(e2) if int(p["kind"]) == 0]
+s5 = summary(f"comp5r-{T}-A-vs-E-down")
+if a4 is not None and len(e2_folds) >= 2:
+    b = a4["branch"]
+    k = int(np.argmax(b["vbar"][:]))
+    upper = e2_folds[1]
+    print(
+        f"The unstable continuations of A past its branch point and of E past its fold meet near the "
+        f"same point on level 4: A's trace stops at a sharp turn at v̄ = {b['vbar'][k]:.5f} "
+        f"(γ̄ = {b['tension'][k]:.2f}), and E2's unstable branch turns at a fold at "
+        f"v̄ = {upper['vbar']:.5f} (γ̄ = {upper['tension']:.2f}), with the energy difference to A "
+        f"going to zero there (figure): the two are probably one S-shaped family.\n"
+    )
+if s5 and s5["crossings"]:
+    print(
+        f"The paper reports roll → fold near γ̄ ≈ 20 for t̄ ≈ 1.2e-4 as a discontinuous transition "
+        f"between competing branches whose energies cross; here the crossing lies at "
+        f"γ̄ = {s5['crossings'][0]['tension_a']:.1f} on A for t̄ = {T} (level 5), and the paper's "
+        f"thresholds in γ̄ do not depend on t̄ (PHYSICS.md).\n"
+    )
+print(
+    "**Caveat: the rim.** The solid is the set of faces labelled on icosphere level 3, whose boundary "
+    "zigzags; the folds of both patterns sit at its corners (pictures), and the energy difference "
+    "between the two patterns (~1e-3 of Ē) is of the size of the rim's effect on Ē (the membrane-locking "
+    "sequence of `vesicle validate --only stiff-cases`, module doc of `vesicle::report::stiff`, "
+    "reaches t̄ = 1e-3 on a level-4 vesicle with its own, smoother rim; compare its Ē at v̄ = 0.95 "
+    "with the level-4 start above). Which pattern wins, "
+    "and at which γ̄, may therefore depend on the rim; a rim labelled on level 5 (start at "
+    "t̄ = 1e-2 and lower t̄) is the next check."
+)

@@ -48,6 +48,7 @@ use super::bordered::BorderedSystem;
 use super::problem::{ContinuationProblem, InertiaInfo, Scaling};
 use super::record::Rejection;
 use super::space::{axpy, dot, Extended};
+use crate::solve::newton::FLOOR_BAND;
 
 /// The linear row `n(x) = ⟨c, x⟩ − offset` (a plain dot product with the covector
 /// c) that completes G to n + 1 equations.
@@ -160,6 +161,17 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
                 return Err(Rejection::MaxIterations {
                     iterations: iteration,
                     residual,
+                });
+            }
+            // At the round-off floor (stagnating within FLOOR_BAND of the tolerance,
+            // module doc of crate::solve::newton) the point is as converged as the
+            // arithmetic allows; above it, stagnation is divergence.
+            if iteration >= 2
+                && residual <= FLOOR_BAND * self.tolerance
+                && residual > 0.5 * previous
+            {
+                return Ok(Correction {
+                    iterations: iteration,
                 });
             }
             if iteration >= 2 && residual >= previous {

@@ -184,6 +184,16 @@
 //! (‖∇E‖ + |γ|‖∇A_f‖ + |P|‖∇V‖), |A_f − A_f0|/A_f0, |V − V0|/V0) below `tolerance`.
 //! A solve that does not reach it returns a [`Failure`] (the typed reason and the
 //! whole residual history), never the last iterate.
+//!
+//! The round-off floor: a thin solid's membrane forces are Y(g − G)/2 summed over
+//! elements with Y R²/B_f up to 1e10, so their cancellation leaves a relative residual
+//! that no step can lower, and that grows as t̄ falls and the mesh refines (measured:
+//! 1.1e-10 at t̄ = 1e-3 on level 4, 2e-9 at t̄ = 3e-4 on level 4, 2e-8 on level 5).
+//! With the tolerance just below it a solve used to spend its whole iteration budget
+//! there or fail its line search. A state is therefore also converged when its
+//! residual lies within [`FLOOR_BAND`] of the tolerance and either the last three
+//! iterates (full steps) no longer halve it, or no unshifted Newton step lowers the
+//! merit at all; its `last.residual` says how far it got.
 
 use super::linear::{FactorError, Inertia, SymmetricFactor};
 use crate::assembly::Assembly;
@@ -219,6 +229,10 @@ pub enum Mode {
     /// The nearest equilibrium of any stability: plain Newton on the residual.
     Stationary,
 }
+
+/// How far above the tolerance a residual may stagnate and still count as converged
+/// (the round-off floor, module doc).
+pub const FLOOR_BAND: f64 = 10.0;
 
 /// Tunables of the Newton iteration.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -1010,33 +1024,29 @@ impl<'a> NewtonSolver<'a> {
                     continue;
                 }
             }
-            if record.residual < self.settings.tolerance {
+            // The round-off floor (module doc): three iterates in the band that full
+            // steps no longer halve are as converged as this arithmetic allows.
+            let band = FLOOR_BAND * self.settings.tolerance;
+            let recent = &history[history.len().saturating_sub(2)..];
+            let stagnant = record.residual < band
+                && recent.len() == 2
+                && recent
+                    .iter()
+                    .all(|h| h.residual < band && h.step_length == 1.0)
+                && record.residual > 0.5 * recent[0].residual.min(recent[1].residual);
+            if record.residual < self.settings.tolerance || stagnant {
                 let Some(f) = factored else {
                     let source = FactorError::ZeroPivot { index: 0 };
                     return Err(SolveError::Factor { iteration, source });
                 };
                 history.push(record);
-                return Ok(Equilibrium {
-                    energies: self.vesicle.energies_from(&self.ws),
-                    stabilization_energy: stab_now.energy(&state.x),
-                    anchor: Anchor {
-                        x: stab_now.anchor.clone(),
-                        theta: stab_now.theta,
-                        mean_diagonal: stab_now.mean_diag,
-                    },
+                return Ok(self.equilibrium_at_floor(
                     state,
-                    history: Vec::new(),
-                    last: record,
-                    n_neg: f.reduced_negative,
-                    stabilized_n_neg: f.reduced_negative,
-                    anchor_levels: 0,
-                    ramp_steps: 0,
+                    record,
+                    &stab_now,
+                    f.reduced_negative,
                     escapes,
-                    physical_escapes: 0,
-                    escape_failure: None,
-                    smaller_theta_failure: None,
-                    timings: Timings::default(),
-                });
+                ));
             }
             if iteration == self.settings.max_iterations {
                 history.push(record);
@@ -1141,6 +1151,17 @@ impl<'a> NewtonSolver<'a> {
             }
             let Some(next) = accepted else {
                 history.push(record);
+                // No unshifted Newton step lowers the merit of a state in the band:
+                // round-off, not a bad direction (module doc).
+                if shift == 0.0 && record.residual < FLOOR_BAND * self.settings.tolerance {
+                    return Ok(self.equilibrium_at_floor(
+                        state,
+                        record,
+                        &stab_now,
+                        f.reduced_negative,
+                        escapes,
+                    ));
+                }
                 return Err(if any_finite {
                     SolveError::LineSearch {
                         iteration,
@@ -1340,6 +1361,40 @@ impl<'a> NewtonSolver<'a> {
 
     /// Factors ∇²L + ∇²S + δ d̄ M and solves for the Schur complement (rhs[..n] must
     /// hold −(r + ∇S)).
+    /// The converged equilibrium at `state` (its residual below the tolerance, or at
+    /// the round-off floor within [`FLOOR_BAND`] of it); the energies are those of
+    /// the assembly in `ws`, which is `state`'s.
+    fn equilibrium_at_floor(
+        &self,
+        state: State,
+        record: Iteration,
+        stab_now: &Stabilization,
+        n_neg: usize,
+        escapes: usize,
+    ) -> Equilibrium {
+        Equilibrium {
+            energies: self.vesicle.energies_from(&self.ws),
+            stabilization_energy: stab_now.energy(&state.x),
+            anchor: Anchor {
+                x: stab_now.anchor.clone(),
+                theta: stab_now.theta,
+                mean_diagonal: stab_now.mean_diag,
+            },
+            state,
+            history: Vec::new(),
+            last: record,
+            n_neg,
+            stabilized_n_neg: n_neg,
+            anchor_levels: 0,
+            ramp_steps: 0,
+            escapes,
+            physical_escapes: 0,
+            escape_failure: None,
+            smaller_theta_failure: None,
+            timings: Timings::default(),
+        }
+    }
+
     fn factor_shifted(
         &mut self,
         stab: &Stabilization,
