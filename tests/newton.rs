@@ -8,7 +8,7 @@ mod common;
 use common::states::{self, ellipsoid};
 use vesicle::geometry::SurfaceIntegrals;
 use vesicle::model::Vesicle;
-use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets};
+use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets, FLOOR_BAND};
 
 /// r_{k+1} ≤ C r_k² over the last three residuals of the final level, for the
 /// steps that land above the round-off floor (~1e-13, where r_{k+1} can no longer
@@ -192,6 +192,38 @@ fn a_failed_solve_reports_why_with_its_history() {
     );
     assert_eq!(err.history.len(), 2, "{:?}", err.history);
     assert_eq!(solver.last_history(), &err.history[..]);
+}
+
+/// A thin solid's residual has a round-off floor (module doc of solve::newton): a
+/// level-2 composite at t̄ = 1e-3 stagnates at ~1.5e-11 (measured with tolerance
+/// 1e-15). With the tolerance 1e-11 just below it the solve is accepted at the floor
+/// (its residual above the tolerance but within FLOOR_BAND); with 1e-13, the floor is
+/// outside the band and the solve fails as before: the rule accepts only stagnation
+/// next to the tolerance.
+#[test]
+fn a_thin_solid_converges_at_its_round_off_floor_only_within_the_band() {
+    let v = states::composite_vesicle(2, 1e-3);
+    let solve = |tolerance: f64| {
+        let settings = NewtonSettings {
+            tolerance,
+            max_iterations: 120,
+            ..NewtonSettings::default()
+        };
+        let mut solver = NewtonSolver::new(&v, settings).unwrap();
+        let start = solver.start_at(&v.mesh.vertices);
+        solver.solve(
+            start,
+            Targets {
+                fluid_area: v.fluid_area_target,
+                volume: v.reduced.volume_at(0.95),
+            },
+        )
+    };
+    let eq = solve(1e-11).expect("converged at the floor");
+    let r = eq.last.residual;
+    assert!(r > 1e-11 && r < FLOOR_BAND * 1e-11, "residual {r:e}");
+    let err = solve(1e-13).unwrap_err();
+    assert!(err.to_string().contains("no convergence"), "{err}");
 }
 
 /// P = dE/dV along the family of equilibria at fixed A_f (the envelope theorem for
