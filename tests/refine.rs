@@ -103,7 +103,8 @@ fn solve_refines_a_stored_state_and_the_refined_run_restarts_exactly() {
         .energy;
 
     let fine = scratch("refine-fine.h5");
-    let init = format!("{}:0", arg(&coarse));
+    let init_coarse = format!("{}:0", arg(&coarse));
+    let init = init_coarse.clone();
     let s = json(&[
         "solve",
         "--init",
@@ -151,4 +152,22 @@ fn solve_refines_a_stored_state_and_the_refined_run_restarts_exactly() {
     ]);
     assert_eq!(number(&r, "iterations"), 0.0, "{r}");
     assert_eq!(number(&r, "energy"), e_fine);
+
+    // A trace can start on the refined net too, at the stored state's v̄.
+    let traced = scratch("refine-trace.h5");
+    let t = json(&[
+        "trace", "--from", &init_coarse, "--refine", "1", "--steps", "2", "--fixed-anchor",
+        "--tolerance", "1e-9", "--out", arg(&traced), "--json",
+    ]);
+    assert_eq!(number(&t, "accepted_steps"), 2.0, "{t}");
+    assert!((number(&t, "vbar_first") - 0.95).abs() < 1e-12, "{t}");
+    assert_eq!(RunFile::open(&traced).unwrap().header().refinements, 1);
+    // A branch point belongs to its run's own net.
+    common::cli::fails_with(
+        &[
+            "trace", "--from", &init_coarse, "--branch-point", "0", "--refine", "1", "--steps",
+            "2", "--out", arg(&traced), "--force",
+        ],
+        &["refine", "--branch-point"],
+    );
 }

@@ -45,6 +45,23 @@ def summary(name):
         return None
 
 
+def ended(name):
+    """How a trace ended: its summary's stop reason, the error its log ends with, or
+    that it was stopped without either (killed by hand)."""
+    s = summary(name)
+    if s:
+        return s["stop"]
+    try:
+        with open(f"{OUT}/{name}.log") as f:
+            last = f.read().strip().splitlines()[-1]
+    except (OSError, IndexError):
+        return "unknown"
+    if last.startswith("error:"):
+        reason = last.split("last rejection: ")[-1] if "last rejection" in last else last[7:]
+        return "failed: " + reason[:80]
+    return "stopped by hand (no summary)"
+
+
 def special_points(f):
     if f is None or "special_points" not in f:
         return []
@@ -100,15 +117,13 @@ for level in (4, 5):
             continue
         b = f["branch"]
         v, g, n = b["vbar"][:], b["tension"][:], b["n_neg"][:].astype(int)
-        s = summary(name)
-        ended = s["stop"] if s else "failed step (log)"
         points = "; ".join(
             f"{KIND.get(int(p['kind']), '?')} {p['vbar']:.6f}, {p['tension']:.2f}, {int(p['n_neg_before'])}→{int(p['n_neg_after'])}"
             for p in special_points(f)[:6]
         )
         print(
             f"| {level} | {label} | {what} | {len(v)} | {v.min():.5f}..{v.max():.5f} | {g.min():.2f}..{g.max():.2f} | "
-            f"{sorted(set(n.tolist()))} | {ended} | {points or '—'} |"
+            f"{sorted(set(n.tolist()))} | {ended(name)} | {points or '—'} |"
         )
 
 f = run("comp5r-3e-4-A")
@@ -122,7 +137,7 @@ if f is not None and f.attrs["n_states"] >= 2:
     print(
         f"| 5 | A, t̄ = 3e-4 | edge-fold branch of the thinner solid (from validation/runs/chain5-3e-4.h5) | {len(v)} | "
         f"{v.min():.5f}..{v.max():.5f} | {g.min():.2f}..{g.max():.2f} | {sorted(set(n.tolist()))} | "
-        f"{(summary('comp5r-3e-4-A') or {}).get('stop', 'failed step (log)')} | {points or '—'} |"
+        f"{ended('comp5r-3e-4-A')} | {points or '—'} |"
     )
 
 print("\n## Zero pressure\n")

@@ -330,6 +330,9 @@ pub(super) enum StartState {
     /// A stored state with its final stabilization and the v̄ it was solved for: a
     /// first solve at that v̄ is an exact restart ([`NewtonSolver::restart`]).
     Stored(State, Anchor, f64),
+    /// A stored state subdivided onto the refined net (`--refine`) and the v̄ it was
+    /// solved for; its anchor belonged to the coarse net.
+    Subdivided(State, f64),
     Initial,
 }
 
@@ -502,7 +505,7 @@ pub(super) fn origin(
                     state.x = subdivide_points(&vesicle.mesh, &state.x)?;
                     vesicle = vesicle.refined()?;
                 }
-                StartState::Exact(state)
+                StartState::Subdivided(state, stored.scalars.vbar_target)
             };
             Ok(Origin {
                 input,
@@ -608,7 +611,9 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         refused("mesh", e, "a mesh whose Hessian pattern can be factored")
     })?;
     let mut current = match &origin.start {
-        StartState::Exact(state) | StartState::Stored(state, ..) => state.clone(),
+        StartState::Exact(state)
+        | StartState::Stored(state, ..)
+        | StartState::Subdivided(state, _) => state.clone(),
         StartState::Initial => solver.start_at(&vesicle.mesh.vertices),
     };
     let mut writer = match &args.out {

@@ -181,6 +181,14 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         }
         (list, _) => return Err(refused("vbar", format!("{list:?}"), "one start value").into()),
     };
+    if args.branch_point.is_some() && solve.refine > 0 {
+        return Err(refused(
+            "refine",
+            solve.refine,
+            "0 with --branch-point (the point belongs to the run's own net)",
+        )
+        .into());
+    }
     if args.branch_point.is_some() && vbar0.is_some() {
         return Err(refused("vbar", "given", "none with --branch-point (the point's v̄)").into());
     }
@@ -257,14 +265,24 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     };
     let (current, stored) = match &origin.start {
         StartState::Stored(state, anchor, v) => (state.clone(), Some((anchor.clone(), *v))),
-        StartState::Exact(state) => (state.clone(), None),
+        StartState::Exact(state) | StartState::Subdivided(state, _) => (state.clone(), None),
         StartState::Initial => (solver.start_at(&vesicle.mesh.vertices), None),
     };
-    let vbar0 = match (&branch_point, vbar0, &stored) {
-        (Some(record), ..) => record.scalars.vbar,
-        (None, Some(v), _) => v,
-        (None, None, Some((_, v))) => *v,
-        (None, None, None) => unreachable!("a run start is stored"),
+    // The v̄ a stored start was solved for (the trace starts there unless --vbar).
+    let stored_vbar = match &origin.start {
+        StartState::Stored(_, _, v) | StartState::Subdivided(_, v) => Some(*v),
+        StartState::Exact(_) | StartState::Initial => None,
+    };
+    let vbar0 = match (&branch_point, vbar0.or(stored_vbar)) {
+        (Some(record), _) => record.scalars.vbar,
+        (None, Some(v)) => v,
+        (None, None) => {
+            return Err(Error::Missing {
+                field: "vbar",
+                how: "--vbar V (the start of the trace)",
+            }
+            .into())
+        }
     };
     let start_eq = match (&branch_point, &stored) {
         (Some(_), _) => None,

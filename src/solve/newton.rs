@@ -895,6 +895,11 @@ impl<'a> NewtonSolver<'a> {
         timings: &mut Timings,
     ) -> Result<Equilibrium, SolveError> {
         let mut restored = anchor;
+        // A restart reproduces the stored solve's final level and stops there: the
+        // levels below it were tried by that solve already (a stored state whose
+        // smaller θ failed would otherwise repeat the failure, 300 iterations, and no
+        // longer restart in 0 iterations).
+        let restarting = anchor.is_some();
         let mut theta = anchor.map_or(self.settings.tangential_stiffness, |a| a.theta);
         let mut state = start;
         let mut best: Option<Equilibrium> = None;
@@ -927,7 +932,7 @@ impl<'a> NewtonSolver<'a> {
                     let done = eq.last.tangential_residual < self.settings.tolerance
                         || theta <= self.settings.min_tangential_stiffness * (1.0 + 1e-12);
                     state = eq.state.clone();
-                    if done {
+                    if done || restarting {
                         return Ok(eq);
                     }
                     best = Some(eq);
