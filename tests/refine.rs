@@ -156,8 +156,19 @@ fn solve_refines_a_stored_state_and_the_refined_run_restarts_exactly() {
     // A trace can start on the refined net too, at the stored state's v̄.
     let traced = scratch("refine-trace.h5");
     let t = json(&[
-        "trace", "--from", &init_coarse, "--refine", "1", "--steps", "2", "--fixed-anchor",
-        "--tolerance", "1e-9", "--out", arg(&traced), "--json",
+        "trace",
+        "--from",
+        &init_coarse,
+        "--refine",
+        "1",
+        "--steps",
+        "2",
+        "--fixed-anchor",
+        "--tolerance",
+        "1e-9",
+        "--out",
+        arg(&traced),
+        "--json",
     ]);
     assert_eq!(number(&t, "accepted_steps"), 2.0, "{t}");
     assert!((number(&t, "vbar_first") - 0.95).abs() < 1e-12, "{t}");
@@ -165,8 +176,18 @@ fn solve_refines_a_stored_state_and_the_refined_run_restarts_exactly() {
     // A branch point belongs to its run's own net.
     common::cli::fails_with(
         &[
-            "trace", "--from", &init_coarse, "--branch-point", "0", "--refine", "1", "--steps",
-            "2", "--out", arg(&traced), "--force",
+            "trace",
+            "--from",
+            &init_coarse,
+            "--branch-point",
+            "0",
+            "--refine",
+            "1",
+            "--steps",
+            "2",
+            "--out",
+            arg(&traced),
+            "--force",
         ],
         &["refine", "--branch-point"],
     );
