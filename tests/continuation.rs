@@ -628,3 +628,69 @@ fn bad_settings_and_inputs_are_named() {
     let err = vesicle::solve::SymmetricFactor::with_pattern(2, vec![0, 1, 2], vec![0, 0]).err();
     assert!(err.unwrap().to_string().contains("column 1"));
 }
+
+/// The transcritical sample with a residual floor: evaluation k adds
+/// `(−1)ᵏ floor (1 + 0.1 sin k)`, which no Newton step can cancel (the next evaluation
+/// flips it), as round-off leaves a floor in a thin solid's residual.
+struct Floored {
+    dense: Dense<Transcritical>,
+    floor: f64,
+    evaluations: usize,
+}
+
+impl ContinuationProblem for Floored {
+    fn dim(&self) -> usize {
+        self.dense.dim()
+    }
+    fn residual(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.dense.residual(u, lambda, out)?;
+        self.evaluations += 1;
+        let k = self.evaluations as f64;
+        let sign = if self.evaluations % 2 == 0 { 1.0 } else { -1.0 };
+        out[0] += sign * self.floor * (1.0 + 0.1 * k.sin());
+        Ok(())
+    }
+    fn prepare(&mut self, u: &[f64], lambda: f64) -> Result<InertiaInfo> {
+        self.dense.prepare(u, lambda)
+    }
+    fn solve(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
+        self.dense.solve(rhs, k)
+    }
+    fn apply_jacobian(&mut self, v: &[f64], out: &mut [f64]) -> Result<()> {
+        self.dense.apply_jacobian(v, out)
+    }
+    fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.dense.d_residual_d_parameter(u, lambda, out)
+    }
+}
+
+/// A corrector that stagnates within FLOOR_BAND of the tolerance has converged as far
+/// as the arithmetic allows (module doc of solve::newton); a floor further above the
+/// tolerance still fails the trace.
+#[test]
+fn a_residual_floor_within_the_band_is_converged_and_one_above_it_is_not() {
+    let floor = 1e-9;
+    let run = |tolerance: f64| {
+        let mut problem = Floored {
+            dense: Dense::new(Transcritical),
+            floor,
+            evaluations: 0,
+        };
+        let settings = Settings {
+            tolerance,
+            max_steps: 5,
+            detect_branch_points: false,
+            detect_folds: false,
+            ..settings()
+        };
+        Continuation::new(&mut problem, settings)
+            .unwrap()
+            .trace(&[1.0], 1.0, Sign::Plus, quiet)
+    };
+    let t = run(floor / 3.0).expect("converged at the floor");
+    assert_eq!(t.accepted_steps, 5);
+    assert!(
+        run(floor / 30.0).is_err(),
+        "a floor 30x the tolerance must fail"
+    );
+}
