@@ -646,7 +646,11 @@ impl ContinuationProblem for Floored {
         self.dense.residual(u, lambda, out)?;
         self.evaluations += 1;
         let k = self.evaluations as f64;
-        let sign = if self.evaluations % 2 == 0 { 1.0 } else { -1.0 };
+        let sign = if self.evaluations.is_multiple_of(2) {
+            1.0
+        } else {
+            -1.0
+        };
         out[0] += sign * self.floor * (1.0 + 0.1 * k.sin());
         Ok(())
     }
