@@ -35,5 +35,7 @@ fn the_quick_validation_suite_passes() {
         "{}",
         &text[..300.min(text.len())]
     );
-    assert!(text.contains("**passed**") && !text.contains("**failed**"));
+    // Every study's verdict line (`**passed**` or `**FAILED**`, cli/validate.rs).
+    assert_eq!(text.matches("**passed**").count(), 5);
+    assert!(!text.contains("**FAILED**"));
 }
