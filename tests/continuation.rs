@@ -4,7 +4,7 @@
 
 use vesicle::continuation::bordered::BorderedSystem;
 use vesicle::continuation::samples::{
-    bratu_fold, Bratu, Dense, Fold, Pitchfork, SplitPair, Spurious, Transcritical,
+    bratu_fold, Bratu, Dense, DenseSystem, Fold, Pitchfork, SplitPair, Spurious, Transcritical,
 };
 use vesicle::continuation::{
     AcceptedState, Continuation, ContinuationError, ContinuationProblem, Flow, InertiaInfo,
@@ -633,38 +633,26 @@ fn bad_settings_and_inputs_are_named() {
 /// `(−1)ᵏ floor (1 + 0.1 sin k)`, which no Newton step can cancel (the next evaluation
 /// flips it), as round-off leaves a floor in a thin solid's residual.
 struct Floored {
-    dense: Dense<Transcritical>,
     floor: f64,
-    evaluations: usize,
+    evaluations: std::cell::Cell<usize>,
 }
 
-impl ContinuationProblem for Floored {
+impl DenseSystem for Floored {
     fn dim(&self) -> usize {
-        self.dense.dim()
+        Transcritical.dim()
     }
-    fn residual(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
-        self.dense.residual(u, lambda, out)?;
-        self.evaluations += 1;
-        let k = self.evaluations as f64;
-        let sign = if self.evaluations.is_multiple_of(2) {
-            1.0
-        } else {
-            -1.0
-        };
-        out[0] += sign * self.floor * (1.0 + 0.1 * k.sin());
-        Ok(())
+    fn residual(&self, u: &[f64], lambda: f64, out: &mut [f64]) {
+        Transcritical.residual(u, lambda, out);
+        let k = self.evaluations.get() + 1;
+        self.evaluations.set(k);
+        let sign = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
+        out[0] += sign * self.floor * (1.0 + 0.1 * (k as f64).sin());
     }
-    fn prepare(&mut self, u: &[f64], lambda: f64) -> Result<InertiaInfo> {
-        self.dense.prepare(u, lambda)
+    fn jacobian(&self, u: &[f64], lambda: f64) -> nalgebra::DMatrix<f64> {
+        Transcritical.jacobian(u, lambda)
     }
-    fn solve(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
-        self.dense.solve(rhs, k)
-    }
-    fn apply_jacobian(&mut self, v: &[f64], out: &mut [f64]) -> Result<()> {
-        self.dense.apply_jacobian(v, out)
-    }
-    fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
-        self.dense.d_residual_d_parameter(u, lambda, out)
+    fn d_lambda(&self, u: &[f64], lambda: f64, out: &mut [f64]) {
+        Transcritical.d_lambda(u, lambda, out)
     }
 }
 
@@ -675,11 +663,10 @@ impl ContinuationProblem for Floored {
 fn a_residual_floor_within_the_band_is_converged_and_one_above_it_is_not() {
     let floor = 1e-9;
     let run = |tolerance: f64| {
-        let mut problem = Floored {
-            dense: Dense::new(Transcritical),
+        let mut problem = Dense::new(Floored {
             floor,
-            evaluations: 0,
-        };
+            evaluations: std::cell::Cell::new(0),
+        });
         let settings = Settings {
             tolerance,
             max_steps: 5,

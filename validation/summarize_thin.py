@@ -109,25 +109,13 @@ print(
 )
 print("| level | branch | what | states | v̄ range | γ̄ range | n_neg seen | ended | special points (v̄, γ̄, n_neg) |")
 print("|---|---|---|---|---|---|---|---|---|")
-for level in (4, 5):
-    for suffix, label, what in BRANCHES:
-        name = f"comp{level}r-{T}-{suffix}"
-        f = run(name)
-        if f is None or f.attrs["n_states"] < 2:
-            continue
-        b = f["branch"]
-        v, g, n = b["vbar"][:], b["tension"][:], b["n_neg"][:].astype(int)
-        points = "; ".join(
-            f"{KIND.get(int(p['kind']), '?')} {p['vbar']:.6f}, {p['tension']:.2f}, {int(p['n_neg_before'])}→{int(p['n_neg_after'])}"
-            for p in special_points(f)[:6]
-        )
-        print(
-            f"| {level} | {label} | {what} | {len(v)} | {v.min():.5f}..{v.max():.5f} | {g.min():.2f}..{g.max():.2f} | "
-            f"{sorted(set(n.tolist()))} | {ended(name)} | {points or '—'} |"
-        )
 
-f = run("comp5r-3e-4-A")
-if f is not None and f.attrs["n_states"] >= 2:
+
+def branch_row(level, label, what, name):
+    """One row of the branches table, or nothing for a run with fewer than 2 states."""
+    f = run(name)
+    if f is None or f.attrs["n_states"] < 2:
+        return
     b = f["branch"]
     v, g, n = b["vbar"][:], b["tension"][:], b["n_neg"][:].astype(int)
     points = "; ".join(
@@ -135,10 +123,15 @@ if f is not None and f.attrs["n_states"] >= 2:
         for p in special_points(f)[:6]
     )
     print(
-        f"| 5 | A, t̄ = 3e-4 | edge-fold branch of the thinner solid (from validation/runs/chain5-3e-4.h5) | {len(v)} | "
-        f"{v.min():.5f}..{v.max():.5f} | {g.min():.2f}..{g.max():.2f} | {sorted(set(n.tolist()))} | "
-        f"{ended('comp5r-3e-4-A')} | {points or '—'} |"
+        f"| {level} | {label} | {what} | {len(v)} | {v.min():.5f}..{v.max():.5f} | {g.min():.2f}..{g.max():.2f} | "
+        f"{sorted(set(n.tolist()))} | {ended(name)} | {points or '—'} |"
     )
+
+
+for level in (4, 5):
+    for suffix, label, what in BRANCHES:
+        branch_row(level, label, what, f"comp{level}r-{T}-{suffix}")
+branch_row(5, "A, t̄ = 3e-4", "edge-fold branch of the thinner solid (from validation/runs/chain5-3e-4.h5)", "comp5r-3e-4-A")
 
 print("\n## Zero pressure\n")
 print("v̄* where P̄ = 0 along a branch (linear interpolation between the bracketing states), with Ē and γ̄ there.\n")

@@ -1045,7 +1045,7 @@ impl<'a> NewtonSolver<'a> {
                     return Err(SolveError::Factor { iteration, source });
                 };
                 history.push(record);
-                return Ok(self.equilibrium_at_floor(
+                return Ok(self.converged_equilibrium(
                     state,
                     record,
                     &stab_now,
@@ -1159,7 +1159,7 @@ impl<'a> NewtonSolver<'a> {
                 // No unshifted Newton step lowers the merit of a state in the band:
                 // round-off, not a bad direction (module doc).
                 if shift == 0.0 && record.residual < FLOOR_BAND * self.settings.tolerance {
-                    return Ok(self.equilibrium_at_floor(
+                    return Ok(self.converged_equilibrium(
                         state,
                         record,
                         &stab_now,
@@ -1369,7 +1369,7 @@ impl<'a> NewtonSolver<'a> {
     /// The converged equilibrium at `state` (its residual below the tolerance, or at
     /// the round-off floor within [`FLOOR_BAND`] of it); the energies are those of
     /// the assembly in `ws`, which is `state`'s.
-    fn equilibrium_at_floor(
+    fn converged_equilibrium(
         &self,
         state: State,
         record: Iteration,
