@@ -13,7 +13,10 @@
 //!                       runs narrower than π)                          → crumple
 //! 3. axisymmetric?      max_r t(r) < AXISYMMETRY_SLOPE (0.02)
 //!    and no rim peak?   rim peaks = 0 (PEAK_RATIO = 2)                 → cap
-//! 4. rim peaks          ≥ 3                                            → polygonal-fold
+//! 4. stretched?         E_strain/E ≥ STRETCHED_STRAIN_FRACTION (1/2)
+//!                       and rim peaks ≥ 3                              → wrinkle
+//!                       otherwise                                      → cap
+//! 5. rim peaks          ≥ 3                                            → polygonal-fold
 //!                       1 or 2                                         → edge-fold
 //!                       0                                              → roll
 //! ```
@@ -28,6 +31,17 @@
 //! opposite virtual singularities, a polygonal fold into the 4 or 6 corners of its
 //! skeleton.
 //!
+//! - STRETCHED_STRAIN_FRACTION = 1/2: rolls and folds are nearly isometric, their
+//!   energy is bending (the paper's Fig. 4B: E_strain ≪ E_bend up to the crumples);
+//!   where E_strain overtakes E_bend the solid is stretched and cannot be a roll or a
+//!   fold, whatever its rim. The paper's own tree sends stretched, non-developable
+//!   states to "wrinkle" when the rim carries waves (its boundary peak count) and to
+//!   "cap" otherwise; test 4 does the same. Added after the level-4 inflations of
+//!   vesicle::report::inflation (Φ = 0.08, t̄ = 1e-3), whose fading wrinkles at
+//!   γ̃ = 0.13–0.19 (E_strain/E = 0.83–0.90, ⟨m⟩ = 10, ⟨q⟩ = 0.35–0.48 below the
+//!   periodicity threshold: the icosphere's five-fold pole puts power into m = 5, 15)
+//!   fell through to the rim count and were called polygonal folds; the folds of the
+//!   same inflation have E_strain/E ≤ 0.17.
 //! - WRINKLE_MIN_NUMBER = 8: a polygonal fold's skeleton is square or hexagonal, so its
 //!   deflection is dominated by m ≤ 6; 8 leaves a margin of two modes. The paper's
 //!   wrinkles have m/√Φ ≳ 50, i.e. m ≳ 20 at Φ = 0.15.
@@ -60,6 +74,8 @@ use super::deflection::{Deflection, WRINKLE_SLOPE};
 pub const WRINKLE_MIN_NUMBER: f64 = 8.0;
 /// The lowest ⟨q⟩ of a periodic pattern (module doc).
 pub const PERIODIC_CONCENTRATION: f64 = 0.5;
+/// The smallest E_strain/E of a stretched (non-isometric) state (module doc).
+pub const STRETCHED_STRAIN_FRACTION: f64 = 0.5;
 /// The largest non-axisymmetric slope of a cap (module doc).
 pub const AXISYMMETRY_SLOPE: f64 = 0.02;
 
@@ -143,7 +159,12 @@ fn decide(
 }
 
 /// The decision tree of the module doc.
-pub fn classify(deflection: &Deflection, crumples: &Crumples, rim: &RimProfile) -> Classification {
+pub fn classify(
+    deflection: &Deflection,
+    crumples: &Crumples,
+    rim: &RimProfile,
+    strain_fraction: f64,
+) -> Classification {
     let mut path = Vec::new();
     let class = 'tree: {
         if decide(
@@ -200,8 +221,31 @@ pub fn classify(deflection: &Deflection, crumples: &Crumples, rim: &RimProfile) 
         ) {
             break 'tree ShapeClass::Cap;
         }
-        // The count's margin: its weakest counted peak, or the strongest uncounted one.
         let n = ratios.len();
+        if decide(
+            &mut path,
+            "stretched: E_strain/E",
+            strain_fraction,
+            STRETCHED_STRAIN_FRACTION,
+            false,
+        ) {
+            let waves = n >= 3;
+            path.push(Decision {
+                test: "rim waves: three peaks or more",
+                value: n as f64,
+                threshold: 3.0,
+                passed: waves,
+                margin: (ratios.get(2).copied().unwrap_or(rim.highest_non_peak_ratio) / PEAK_RATIO
+                    - 1.0)
+                    .abs(),
+            });
+            break 'tree if waves {
+                ShapeClass::Wrinkle
+            } else {
+                ShapeClass::Cap
+            };
+        }
+        // The count's margin: its weakest counted peak, or the strongest uncounted one.
         let (class, deciding) = match n {
             0 => (ShapeClass::Roll, rim.highest_non_peak_ratio),
             1 | 2 => (ShapeClass::EdgeFold, ratios[n - 1]),
@@ -272,7 +316,7 @@ mod tests {
     }
 
     fn class_of(f: (Deflection, Crumples, RimProfile)) -> Classification {
-        classify(&f.0, &f.1, &f.2)
+        classify(&f.0, &f.1, &f.2, 0.1)
     }
 
     #[test]
@@ -297,5 +341,21 @@ mod tests {
         // A peak of a cap-like deflection makes it a fold, not a cap.
         let c = class_of(features(0.01, None, None, 0.01, 1.0, &[3.0, 3.0]));
         assert_eq!(c.class, ShapeClass::EdgeFold);
+        // Stretched: rim waves make it a wrinkle, none a cap, never a fold.
+        let f = features(
+            0.06,
+            Some(10.0),
+            Some(0.35),
+            0.05,
+            1.0,
+            &[4.0, 3.0, 5.0, 2.2],
+        );
+        let c = classify(&f.0, &f.1, &f.2, 0.85);
+        assert_eq!(c.class, ShapeClass::Wrinkle);
+        // The closest call is the slope, 0.06 against 0.05 (q: 0.3, E_strain/E: 0.7).
+        assert!((c.margin - 0.2).abs() < 1e-12, "{}", c.margin);
+        let f = features(0.01, None, None, 0.05, 1.0, &[4.0, 3.0]);
+        assert_eq!(classify(&f.0, &f.1, &f.2, 0.85).class, ShapeClass::Cap);
+        assert_eq!(classify(&f.0, &f.1, &f.2, 0.2).class, ShapeClass::EdgeFold);
     }
 }

@@ -96,15 +96,16 @@ pub fn analyze(vesicle: &Vesicle, x: &[Vector3<f64>]) -> Result<Analysis, Analys
     let crumples = crumples::crumples(&map, x, deflection::SAMPLES_PER_MODE * max_mode)?;
     let energies = vesicle.energies(x);
     let total = energies.bending + energies.strain;
+    let strain_fraction = if total > 0.0 {
+        energies.strain / total
+    } else {
+        0.0
+    };
     Ok(Analysis {
-        classification: classify::classify(&deflection, &crumples, &rim),
+        classification: classify::classify(&deflection, &crumples, &rim, strain_fraction),
         solid_radius: map.frame.radius,
         solid_radius_over_r: map.frame.radius / radius,
-        strain_fraction: if total > 0.0 {
-            energies.strain / total
-        } else {
-            0.0
-        },
+        strain_fraction,
         curvature,
         deflection,
         rim,

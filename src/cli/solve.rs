@@ -53,7 +53,7 @@ use vesicle::io::run_file::{
 };
 use vesicle::io::Scene;
 use vesicle::mesh::{read_mesh, TriMesh};
-use vesicle::model::{Parameters, SurfaceSampler, Vesicle};
+use vesicle::model::{check_reduced_volume, Parameters, SurfaceSampler, Vesicle};
 use vesicle::solve::newton::{
     Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver, State, Targets,
 };
@@ -129,7 +129,7 @@ pub struct SolveArgs {
     pub(super) mesh: Option<PathBuf>,
     #[command(flatten)]
     pub(super) parameters: ParameterInput,
-    /// Target reduced volume v̄ = V/(4πR³/3), in (0, 1]; a comma-separated list is a
+    /// Target reduced volume v̄ = V/(4πR³/3), in (0, 1] (up to 1.1 with a solid, whose area stretches); a comma-separated list is a
     /// sweep, each solve starting from the previous state (or `vbar` in the scene).
     #[arg(
         long,
@@ -580,7 +580,9 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         .into());
     }
     for &v in &inputs.vbar {
-        check_open_range("vbar", v, 0.0, 1.0 + f64::EPSILON, "(0, 1]")?;
+        // The vesicle (and whether it has a solid) is known only below: the widest range
+        // here, the vesicle's own before the first solve.
+        check_reduced_volume("vbar", v, true)?;
     }
     let tolerance = check_open_range("tolerance", inputs.tolerance, 0.0, 1.0, "(0, 1)")?;
     let max_iterations = inputs.max_iterations;
@@ -644,6 +646,9 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         .copied()
         .filter(|v| origin.done.contains(v))
         .collect();
+    for &v in &todo {
+        check_reduced_volume("vbar", v, vesicle.solid.is_some())?;
+    }
     let mut solved: Vec<Solved> = Vec::new();
     for (i, &vbar) in todo.iter().enumerate() {
         let t = Instant::now();

@@ -47,7 +47,7 @@ use vesicle::io::run_file::{
     Array, RunFile, RunWriter, SpecialPointKind, StateRecord, StateScalars,
 };
 use vesicle::io::Scene;
-use vesicle::model::SurfaceSampler;
+use vesicle::model::{check_reduced_volume, SurfaceSampler};
 use vesicle::solve::newton::{NewtonSolver, Targets};
 use vesicle::stability::Stability;
 
@@ -58,7 +58,7 @@ pub struct TraceArgs {
     /// Start from a stored state RUN.h5[:STATE] (same as --init RUN.h5[:STATE]).
     #[arg(long, value_name = "RUN.h5[:STATE]", conflicts_with = "init")]
     from: Option<String>,
-    /// Trace until v̄ passes this value, in (0, 1].
+    /// Trace until v̄ passes this value, in (0, 1] (up to 1.1 with a solid, whose area stretches).
     #[arg(long, value_name = "V", allow_negative_numbers = true)]
     vbar_end: Option<f64>,
     /// Accepted steps to take (default: until --vbar-end, at most 1000).
@@ -164,13 +164,8 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         other => return Err(refused("direction", other, "+ or -").into()),
     };
     let vbar0 = match (inputs.vbar.as_slice(), from_run) {
-        ([v], _) => Some(check_open_range(
-            "vbar",
-            *v,
-            0.0,
-            1.0 + f64::EPSILON,
-            "(0, 1]",
-        )?),
+        // The widest range here; the vesicle's own once it is built (below).
+        ([v], _) => Some(check_reduced_volume("vbar", *v, true)?),
         ([], true) => None,
         ([], false) => {
             return Err(Error::Missing {
@@ -194,7 +189,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     }
     let vbar_end = args
         .vbar_end
-        .map(|v| check_open_range("vbar_end", v, 0.0, 1.0 + f64::EPSILON, "(0, 1]"))
+        .map(|v| check_reduced_volume("vbar_end", v, true))
         .transpose()?;
     if vbar_end.is_none() && args.steps.is_none() {
         return Err(Error::Missing {
@@ -284,6 +279,11 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             .into())
         }
     };
+    let has_solid = vesicle.solid.is_some();
+    check_reduced_volume("vbar", vbar0, has_solid)?;
+    if let Some(end) = vbar_end {
+        check_reduced_volume("vbar_end", end, has_solid)?;
+    }
     let start_eq = match (&branch_point, &stored) {
         (Some(_), _) => None,
         (None, Some((anchor, v))) if *v == vbar0 => {

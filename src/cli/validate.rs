@@ -38,6 +38,11 @@ pub struct ValidateArgs {
     /// Replace an existing output file.
     #[arg(long)]
     force: bool,
+    /// With --only: replace just those studies' sections in the existing output file
+    /// (each marked with the command and commit that regenerated it), keeping the rest;
+    /// a study the file lacks is appended.
+    #[arg(long, requires = "only")]
+    update: bool,
     /// Run only the studies with these names (comma-separated; see the names in the
     /// JSON summary, e.g. composite-states).
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
@@ -63,6 +68,23 @@ struct Study {
 
 /// The environment variable with the icosphere levels of the convergence study.
 const CONVERGENCE_LEVELS: &str = "VESICLE_CONVERGENCE_LEVELS";
+const INFLATION_LEVEL: &str = "VESICLE_INFLATION_LEVEL";
+
+/// The inflation study's icosphere level: 4 unless the environment variable names
+/// another in 3..=6 (level 5 takes about 7 times as long as 4).
+fn inflation_level(value: Option<String>) -> Result<u32> {
+    let Some(value) = value else {
+        return Ok(4);
+    };
+    match value.trim().parse::<u32>() {
+        Ok(l) if (3..=6).contains(&l) => Ok(l),
+        _ => Err(Error::Parameter {
+            field: INFLATION_LEVEL,
+            value,
+            allowed: "an icosphere level in 3..=6",
+        }),
+    }
+}
 
 /// The convergence study's levels: 3, 4, 5 unless the environment variable names
 /// others (comma-separated, consecutive and increasing, at least three: the observed
@@ -91,7 +113,14 @@ fn convergence_levels(value: Option<String>) -> Result<Vec<u32>> {
 
 pub fn run(args: &ValidateArgs) -> Result<Report> {
     let path = &args.output;
-    if !args.force && path.exists() {
+    let previous = match args.update {
+        true => Some(std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: shown(path),
+            source,
+        })?),
+        false => None,
+    };
+    if !args.force && !args.update && path.exists() {
         return Err(Error::WouldOverwrite { path: shown(path) });
     }
     let start = Instant::now();
@@ -108,6 +137,11 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         .parent()
         .unwrap_or(std::path::Path::new(""))
         .join("figures/convergence-error-vs-time.png");
+    let inflation_level = inflation_level(std::env::var(INFLATION_LEVEL).ok())?;
+    let results_dir = path
+        .parent()
+        .unwrap_or(std::path::Path::new(""))
+        .to_path_buf();
     let plans = vec![
         Plan {
             full_only: false,
@@ -167,13 +201,29 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
             title: "Error against run time: mesh convergence of Ē, γ̄ and P̄",
             what: "A pure-fluid prolate at v̄ = 0.8 (from the aspect-1.5 ellipsoid, stationary mode, as in the fluid branches) and a composite Φ = 0.15, t̄ = 1e-2, β = 1 at v̄ = 0.95 (the coarsest level from the flat cap, minimizing: the stable, roll-like state the minimizer reaches by escaping the axisymmetric saddle, which is the physical one; each finer level is the coarser one Loop-subdivided, its solid rim and reference unchanged, solved from the coarser equilibrium; every level must reach n_neg = 0 and the same shape class), the fluid's levels solved independently, on icosphere levels 3-5 (set VESICLE_CONVERGENCE_LEVELS=3,4,5,6 for level 6). Errors against the axisymmetric reference (fluid only) and the Richardson extrapolation of the three finest levels, the observed order p = log₂ of the ratio of successive differences (levels halve h), the wall time of each solve alone (the composite's: of its solves up to that level) (method: module doc of vesicle::report::convergence). Tolerances: see the verdict below the tables.",
         },
+        Plan {
+            full_only: true,
+            name: "inflation",
+            run: Box::new(move || {
+                report::inflation_study(
+                    &[0.03, 0.08, 0.15],
+                    1e-3,
+                    &[1e-2, 3e-3, 1e-3, 3e-4],
+                    inflation_level,
+                    &results_dir.join("runs"),
+                    &results_dir.join("figures"),
+                )
+            }),
+            title: "Inflation at t̄ = 1e-3: the far-from-threshold wrinkle law and the pattern sequence",
+            what: "Φ = 0.03, 0.08, 0.15, β = 1, ν = 1/3, t̄ = 1e-3 (γ̃ = t̄²γ̄/(βΦ)). Each vesicle starts from the flat cap on icosphere level 3 at v̄ = 0.95, is Loop-refined to the study's level (4; VESICLE_INFLATION_LEVEL=5 for level 5), deflated to v̄ = 0.9 and then inflated by minimizing solves, each warm-started at the previous state, with v̄ steps of at most 0.0025 chosen above γ̃ = 1e-4 to raise log₁₀γ̃ by 0.1, until γ̃ ≥ 0.6 (v̄ passes 1: the solid stretches). Every state is analysed as `vesicle analyze` does and written to validation/runs/inflation-Φ-t̄-levelL.h5 (not committed). The measured L/W (slope threshold 0.05 of vesicle::analysis::deflection, fixed before this comparison) against the FFT law L/W = 1 − (γ̃/0.4)^{1/5}, which has no free parameter; the resolution of L/W is h/W, the mean control-edge length of the solid over its radius. The wrinkle number: the same inflation at Φ = 0.15 for t̄ = 1e-2, 3e-3, 1e-3 and 3e-4. Method and measurements: module doc of vesicle::report::inflation.",
+        },
     ];
     for name in &args.only {
         if !plans.iter().any(|p| p.name == name) {
             return Err(Error::Parameter {
                 field: "only",
                 value: name.clone(),
-                allowed: "sphere-geometry, quadrature, derivatives, fluid-branches, composite-states, fluid-traces, stiff-cases, convergence",
+                allowed: "sphere-geometry, quadrature, derivatives, fluid-branches, composite-states, fluid-traces, stiff-cases, convergence, inflation",
             });
         }
     }
@@ -216,18 +266,36 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
     .ok();
     writeln!(md, "Assembly speed is benchmarked separately: `cargo bench --bench assembly`, results in validation/ASSEMBLY.md.\n").ok();
     writeln!(md, "Longer studies have their own pages, each with the command that made it: validation/TRACES.md (fluid branches traced at level 4, `--only fluid-traces`), validation/CONVERGENCE.md (error against run time, `--only convergence`), validation/THIN.md (the thin solid t̄ = 1e-3 on levels 4-5: branches, stability changes, the edge-fold/polygonal-fold crossing; `bash validation/traces.sh thin`).\n").ok();
-    for s in &studies {
-        writeln!(
-            md,
-            "## {}\n\n{}\n\n{}\n**{}** ({:.1} s)\n",
+    let section_of = |s: &Study, regenerated: bool| {
+        let mark = if regenerated {
+            format!(
+                "Regenerated alone by `vesicle validate --suite {} --only {} --update` (vesicle {}, {commit}) with {} threads.\n\n",
+                format!("{:?}", args.suite).to_lowercase(),
+                s.section.name,
+                env!("CARGO_PKG_VERSION"),
+                rayon::current_num_threads()
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            "## {}\n\n{mark}{}\n\n{}\n**{}** ({:.1} s)\n\n",
             s.title,
             s.what,
             s.section.markdown,
             if s.section.passed { "passed" } else { "FAILED" },
             s.section.wall_s
         )
-        .ok();
-    }
+    };
+    let md = match &previous {
+        Some(doc) => studies.iter().fold(doc.clone(), |doc, s| {
+            replace_section(&doc, s.title, &section_of(s, true))
+        }),
+        None => {
+            let body: String = studies.iter().map(|s| section_of(s, false)).collect();
+            md + &body
+        }
+    };
     vesicle::io::write_atomically(path, md.as_bytes()).map_err(|source| Error::Io {
         path: shown(path),
         source,
@@ -249,9 +317,56 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
     Ok(report)
 }
 
+/// `doc` with the section headed `## {title}` (up to the next `## ` heading or the
+/// end) replaced by `section`, or with `section` appended if there is none.
+fn replace_section(doc: &str, title: &str, section: &str) -> String {
+    let heading = format!("## {title}\n");
+    let Some(start) = doc
+        .match_indices(&heading)
+        .map(|(i, _)| i)
+        .find(|&i| i == 0 || doc[..i].ends_with('\n'))
+    else {
+        let sep = if doc.ends_with("\n\n") || doc.is_empty() {
+            ""
+        } else {
+            "\n"
+        };
+        return format!("{doc}{sep}{section}");
+    };
+    let rest = &doc[start + heading.len()..];
+    let end = rest
+        .find("\n## ")
+        .map_or(doc.len(), |i| start + heading.len() + i + 1);
+    format!("{}{section}{}", &doc[..start], &doc[end..])
+}
+
 #[cfg(test)]
 mod tests {
-    use super::convergence_levels;
+    use super::{convergence_levels, replace_section};
+
+    #[test]
+    fn a_section_is_replaced_in_place_or_appended() {
+        let doc = "# R\n\n## A\n\na\n\n## B\n\nb\n### sub\n\n## C\n\nc\n";
+        let new = "## B\n\nB2\n\n";
+        assert_eq!(
+            replace_section(doc, "B", new),
+            "# R\n\n## A\n\na\n\n## B\n\nB2\n\n## C\n\nc\n"
+        );
+        // The last section runs to the end; a missing one is appended.
+        assert_eq!(
+            replace_section(doc, "C", "## C\n\nC2\n"),
+            "# R\n\n## A\n\na\n\n## B\n\nb\n### sub\n\n## C\n\nC2\n"
+        );
+        assert_eq!(
+            replace_section("# R\n", "D", "## D\n\nd\n"),
+            "# R\n\n## D\n\nd\n"
+        );
+        // A title that is a prefix of another heading is not matched by it.
+        assert_eq!(
+            replace_section("## AB\n\nx\n", "A", "## A\n"),
+            "## AB\n\nx\n\n## A\n"
+        );
+    }
 
     #[test]
     fn convergence_levels_default_and_refusals() {

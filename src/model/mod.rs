@@ -33,7 +33,10 @@ pub mod sampled;
 pub mod vesicle;
 
 pub use sampled::{SampledSurface, SurfaceSampler};
-pub use vesicle::{check_solid_fraction, flat_cap_start, Energies, Parameters, TermIndex, Vesicle};
+pub use vesicle::{
+    check_reduced_volume, check_solid_fraction, flat_cap_start, Energies, Parameters, TermIndex,
+    Vesicle, VBAR_MAX_SOLID,
+};
 
 /// The solid domain on the discretized surface: which elements are solid and the
 /// reference metric at each of their quadrature points.

@@ -46,6 +46,37 @@ pub fn check_solid_fraction(phi: f64) -> Result<f64> {
     check_open_range("solid_fraction", phi, 0.0, 1.0 / 3.0, "(0, 1/3)")
 }
 
+/// The largest reduced volume accepted, with a solid: v̄ is measured with the
+/// *reference* area A = A_f0 + A_s0, and the solid's area is elastic, so an inflated
+/// composite whose stretched solid encloses more than the reference sphere has v̄ > 1.
+/// The cap regime of the wrinkle law, γ̃ = γ/(YΦ) up to about 0.5, stretches the solid
+/// by ε ≈ γ̃Φ(1 − ν) and reaches v̄ ≈ (1 + 2εΦ)^{3/2} ≈ 1 + 3γ̃(1 − ν)Φ², 1.06 at
+/// Φ = 1/3 and γ̃ = 0.8; 1.1 leaves room above that.
+pub const VBAR_MAX_SOLID: f64 = 1.1;
+
+/// Checks a target reduced volume: v̄ in (0, 1] for a pure fluid (its area is fixed,
+/// and no closed surface encloses more than the sphere of its area), in
+/// (0, [`VBAR_MAX_SOLID`]] with a solid (see there).
+pub fn check_reduced_volume(field: &'static str, vbar: f64, has_solid: bool) -> Result<f64> {
+    if has_solid {
+        check_open_range(
+            field,
+            vbar,
+            0.0,
+            VBAR_MAX_SOLID + 1e-12,
+            "(0, 1.1] with a solid",
+        )
+    } else {
+        check_open_range(
+            field,
+            vbar,
+            0.0,
+            1.0 + f64::EPSILON,
+            "(0, 1] for a pure fluid (above 1 only with a solid, whose area stretches)",
+        )
+    }
+}
+
 /// The flat-cap initial shape and solid domain for a solid fraction Φ on a control
 /// mesh of the unit sphere: the cap is cut at Φ' = Φ/(1 − Φ) (module doc).
 pub fn flat_cap_start(sphere: &TriMesh, phi: f64) -> Result<(TriMesh, SolidDomain)> {

@@ -49,8 +49,8 @@
 //! so there was no monotone triple; hence the refinement.
 
 use super::composite::{cap_parameters, Sweep};
-use super::{fluid_state, Section};
-use crate::error::{Error, Result};
+use super::{embed_figure, fluid_state, Section};
+use crate::error::Result;
 use crate::mesh::icosphere;
 use crate::model::Vesicle;
 use crate::render::canvas::MarkerShape;
@@ -425,26 +425,12 @@ pub fn convergence(levels: &[u32], figure: &Path) -> Result<Section> {
         summary_markdown(&mut md, case);
     }
     writeln!(md).ok();
-    let plot = error_figure(&cases);
-    match plot.render() {
-        Ok(_) => {
-            if let Some(dir) = figure.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-                    path: dir.display().to_string(),
-                    source,
-                })?;
-            }
-            plot.save(figure)?;
-            let name = figure.file_name().map_or_else(
-                || figure.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            );
-            writeln!(md, "![relative error against wall time](figures/{name})\n").ok();
-        }
-        Err(why) => {
-            writeln!(md, "No plot: {why}.\n").ok();
-        }
-    }
+    embed_figure(
+        &mut md,
+        &error_figure(&cases),
+        figure,
+        "relative error against wall time",
+    )?;
     let passed = verdict(&cases, &mut md);
     Ok(Section {
         name: "convergence",

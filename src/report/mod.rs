@@ -4,6 +4,7 @@
 
 mod composite;
 mod convergence;
+pub mod inflation;
 pub mod stiff;
 mod traces;
 
@@ -17,11 +18,43 @@ use crate::solve::newton::{Equilibrium, Failure, Mode, NewtonSettings, NewtonSol
 use crate::subdivision::{LoopSurface, TriangleRule};
 pub use composite::composite_states;
 pub use convergence::{convergence, richardson, Extrapolation};
+pub use inflation::inflation_study;
 use nalgebra::Vector3;
 use std::fmt::Write;
 use std::time::Instant;
 pub use stiff::stiff_cases;
 pub use traces::fluid_traces;
+
+/// Renders `figure` to `path` (its directory created if missing) and links it from
+/// the markdown as `figures/NAME` (RESULTS.md sits beside validation/figures/); a
+/// figure that cannot be drawn (e.g. no finite point) is said so in its place.
+pub(crate) fn embed_figure(
+    md: &mut String,
+    figure: &crate::render::plot::Figure,
+    path: &std::path::Path,
+    alt: &str,
+) -> Result<()> {
+    match figure.render() {
+        Ok(_) => {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|source| crate::error::Error::Io {
+                    path: dir.display().to_string(),
+                    source,
+                })?;
+            }
+            figure.save(path)?;
+            let name = path.file_name().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            writeln!(md, "![{alt}](figures/{name})\n").ok();
+        }
+        Err(why) => {
+            writeln!(md, "No plot: {why}.\n").ok();
+        }
+    }
+    Ok(())
+}
 
 /// One study's markdown and verdict.
 #[derive(Clone, Debug, serde::Serialize)]
