@@ -59,6 +59,12 @@ pub enum Error {
         value: String,
         allowed: &'static str,
     },
+    #[error("{field} = {value} is not one of the allowed values: {allowed}")]
+    Choice {
+        field: &'static str,
+        value: String,
+        allowed: &'static str,
+    },
     #[error("{failed} validation studies failed their tolerances (see the written results)")]
     ValidationFailed { failed: usize },
     #[error("{path} exists; refusing to overwrite it without --force")]

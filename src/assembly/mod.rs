@@ -53,6 +53,14 @@
 //! element colour are spread over the whole mesh. The global numbering is not
 //! changed.
 //!
+//! # Several quadrature rules
+//! An integrand may be integrated with its own rule ([`Integrand::quadrature`]): the
+//! assembly is given one [`LoopSurface`] per rule, all on the same control net, and
+//! element e runs through the points of each rule in turn, with the terms of that
+//! rule only. The pattern, scatter map and colouring depend on the control net alone,
+//! so the terms of all rules add into one workspace in the same single pass (used for
+//! the reduced integration of the membrane, [`crate::model`]).
+//!
 //! Workspaces are allocated once ([`Assembler::workspace`]); an assembly allocates
 //! only rayon's per-split scratch and one pointer per term.
 
@@ -74,7 +82,13 @@ pub trait Integrand: Sync {
     fn covers(&self, e: usize) -> bool;
     /// The jet slots the density depends on.
     fn slots(&self) -> Range<usize>;
-    /// Adds `scale · f` (and derivatives up to `order`) at element e, point q.
+    /// The rule the density is integrated with: an index into the surfaces given to
+    /// [`Assembler::assemble_on`]; 0, the default, is the main rule.
+    fn quadrature(&self) -> usize {
+        0
+    }
+    /// Adds `scale · f` (and derivatives up to `order`) at element e, point q of its
+    /// rule.
     fn accumulate(
         &self,
         e: usize,
@@ -144,7 +158,8 @@ fn component_pair(r: usize, c: usize) -> usize {
 /// What every element of one assembly reads.
 #[derive(Clone, Copy)]
 struct Inputs<'a> {
-    surface: &'a LoopSurface,
+    /// One surface per quadrature rule, all on the same control net.
+    surfaces: &'a [&'a LoopSurface],
     x: &'a [Vector3<f64>],
     terms: &'a [&'a dyn Integrand],
     coefs: &'a [f64],
@@ -280,6 +295,30 @@ impl Assembler {
         order: Order,
         out: &mut Assembly,
     ) {
+        self.assemble_on(&[surface], x, terms, hessian_coefficients, order, out)
+    }
+
+    /// As [`Assembler::assemble`], each term integrated on the surface of its rule,
+    /// `surfaces[term.quadrature()]` (module doc). Every surface must be tabulated on
+    /// the control net this assembler was built for.
+    pub fn assemble_on(
+        &self,
+        surfaces: &[&LoopSurface],
+        x: &[Vector3<f64>],
+        terms: &[&dyn Integrand],
+        hessian_coefficients: &[f64],
+        order: Order,
+        out: &mut Assembly,
+    ) {
+        let surface = surfaces[0];
+        assert!(
+            surfaces[1..].iter().all(|s| s.same_control_net(surface)),
+            "the quadrature surfaces of one assembly must share the control net"
+        );
+        assert!(
+            terms.iter().all(|t| t.quadrature() < surfaces.len()),
+            "an integrand asks for a quadrature rule that the assembly was not given"
+        );
         let nt = terms.len();
         assert_eq!(hessian_coefficients.len(), nt);
         assert!(nt <= 64, "at most 64 integrands per assembly");
@@ -296,7 +335,7 @@ impl Assembler {
             out.hessian.fill(0.0);
         }
         let inputs = Inputs {
-            surface,
+            surfaces,
             x,
             terms,
             coefs: hessian_coefficients,
@@ -350,13 +389,13 @@ impl Assembler {
 
     fn element<const NB: usize>(&self, inputs: &Inputs, e: usize, s: &mut Scratch) {
         let Inputs {
-            surface,
+            surfaces,
             x,
             terms,
             coefs,
             order,
         } = *inputs;
-        let ctrl = surface.control_points(e);
+        let ctrl = surfaces[0].control_points(e);
         let n = ctrl.len();
         debug_assert_eq!(n.div_ceil(LANES), NB);
         let gradient = &mut s.gradient[..3 * terms.len() * NB];
@@ -378,6 +417,35 @@ impl Assembler {
         if active == 0 {
             return;
         }
+        s.x.clear();
+        s.x.extend(ctrl.iter().map(|&i| x[i as usize]));
+        for (rule, surface) in surfaces.iter().enumerate() {
+            let of_rule: u64 = terms
+                .iter()
+                .enumerate()
+                .filter(|(t, term)| active & (1 << t) != 0 && term.quadrature() == rule)
+                .fold(0, |m, (t, _)| m | (1 << t));
+            if of_rule != 0 {
+                Self::element_rule::<NB>(surface, terms, coefs, order, of_rule, e, s);
+            }
+        }
+    }
+
+    /// The terms in the bit set `active` (all integrated on `surface`'s rule) at
+    /// element e's points of that rule, added into the scratch.
+    fn element_rule<const NB: usize>(
+        surface: &LoopSurface,
+        terms: &[&dyn Integrand],
+        coefs: &[f64],
+        order: Order,
+        active: u64,
+        e: usize,
+        s: &mut Scratch,
+    ) {
+        let n = surface.control_points(e).len();
+        let gradient = &mut s.gradient[..3 * terms.len() * NB];
+        let blocks = &mut s.blocks[..COMPONENT_PAIRS.len() * n * NB];
+        let want_h = order >= Order::Hessian;
         // Slot blocks (k, l) of the combined density Hessian that may be nonzero: the
         // union of the squares slots × slots of its terms. `coupled[k]` is the hull
         // of the l coupled to k; x couples only to (x, a1, a2), through the volume,
@@ -400,8 +468,6 @@ impl Assembler {
                 coupled[k] = hull(&coupled[k], &ts);
             }
         }
-        s.x.clear();
-        s.x.extend(ctrl.iter().map(|&i| x[i as usize]));
         // Padding control points (past n) keep a zero basis.
         let mut basis = [[ZERO; NB]; SLOTS];
         for q in 0..surface.n_quadrature_points(e) {
@@ -467,7 +533,7 @@ impl Assembler {
         s: &Scratch,
         out: &Outputs,
     ) {
-        let ctrl = inputs.surface.control_points(e);
+        let ctrl = inputs.surfaces[0].control_points(e);
         let (n, nt, stride) = (ctrl.len(), inputs.terms.len(), NB * LANES);
         for t in 0..nt {
             *out.element_values.0.add(e * nt + t) = s.values[t];

@@ -33,7 +33,7 @@ use vesicle::error::{Error, Result};
 use vesicle::io::run_file::{RunFile, StoredState};
 use vesicle::io::Scene;
 use vesicle::mesh::{read_mesh, SolidDomain, TriMesh};
-use vesicle::model::Parameters;
+use vesicle::model::{MembraneQuadrature, Parameters};
 use vesicle::model::{check_solid_fraction, flat_cap_start};
 use vesicle::solve::newton::Failure;
 use vesicle::subdivision::TriangleRule;
@@ -263,6 +263,17 @@ pub struct ParameterInput {
     pub spontaneous_curvature: f64,
     #[command(flatten)]
     pub quadrature: QuadratureInput,
+    /// Quadrature of the solid's membrane (strain) term alone: `full` (the rule of
+    /// every term) or `reduced` (one point per element, against membrane locking of
+    /// thin solids).
+    #[arg(long, value_name = "Q", value_parser = parse_membrane_quadrature,
+          default_value_t = Parameters::default().membrane_quadrature)]
+    pub membrane_quadrature: MembraneQuadrature,
+}
+
+/// `--membrane-quadrature`: the error names the field and its allowed values.
+fn parse_membrane_quadrature(s: &str) -> std::result::Result<MembraneQuadrature, String> {
+    s.parse().map_err(|e: Error| e.to_string())
 }
 
 impl ParameterInput {
@@ -287,6 +298,11 @@ impl ParameterInput {
                 "quadrature_degree",
                 self.quadrature.quadrature_degree,
                 scene.map(|p| p.quadrature_degree),
+            ),
+            membrane_quadrature: layers.pick(
+                "membrane_quadrature",
+                self.membrane_quadrature,
+                scene.map(|p| p.membrane_quadrature),
             ),
         }
     }

@@ -394,6 +394,12 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
         ),
         ("aspect", header.aspect, inputs.aspect),
     ];
+    let mismatch = |id: &str, stored: String, given: String| RunFileError::Mismatch {
+        path: run.path().into(),
+        field: id.into(),
+        stored,
+        given,
+    };
     for (id, in_file, on_line) in checks {
         let set = if id == "aspect" {
             inputs.aspect.is_some()
@@ -401,14 +407,20 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
             inputs.set(id)
         };
         if set && in_file != on_line {
-            return Err(RunFileError::Mismatch {
-                path: run.path().into(),
-                field: id.into(),
-                stored: show(in_file),
-                given: show(on_line),
-            }
-            .into());
+            return Err(mismatch(id, show(in_file), show(on_line)).into());
         }
+    }
+    let (stored_rule, given_rule) = (
+        stored.membrane_quadrature,
+        given_parameters.membrane_quadrature,
+    );
+    if inputs.set("membrane_quadrature") && stored_rule != given_rule {
+        return Err(mismatch(
+            "membrane_quadrature",
+            stored_rule.to_string(),
+            given_rule.to_string(),
+        )
+        .into());
     }
     let mesh = run.mesh()?;
     if let Some(path) = &inputs.mesh {

@@ -61,7 +61,7 @@ use super::xdmf::{self, XdmfLayout};
 use super::{temporary_beside, write_atomically};
 use crate::error::Error;
 use crate::mesh::TriMesh;
-use crate::model::{Parameters, SampledSurface, SurfaceSampler, Vesicle};
+use crate::model::{MembraneQuadrature, Parameters, SampledSurface, SurfaceSampler, Vesicle};
 use crate::solve::newton::{Anchor, Equilibrium, State};
 use h5::types::VarLenUnicode;
 use hdf5_metno as h5;
@@ -818,6 +818,7 @@ fn write_header(file: &h5::File, h: &RunHeader) -> h5::Result<()> {
     set_attr(file, "poisson", &p.poisson)?;
     set_attr(file, "spontaneous_curvature", &p.spontaneous_curvature)?;
     set_attr(file, "quadrature_degree", &p.quadrature_degree)?;
+    set_str(file, "membrane_quadrature", p.membrane_quadrature.name())?;
     set_str(file, "mesh", &h.mesh_name)?;
     if let Some(level) = h.mesh_level {
         set_attr(file, "mesh_level", &level)?;
@@ -1388,6 +1389,17 @@ fn read_state_core(group: &h5::Group) -> h5::Result<State> {
     })
 }
 
+/// The membrane's rule; files written before it existed integrate it with the
+/// main rule (`full`).
+fn get_membrane_quadrature(file: &h5::File) -> h5::Result<MembraneQuadrature> {
+    if !attr_names(file).iter().any(|n| n == "membrane_quadrature") {
+        return Ok(MembraneQuadrature::Full);
+    }
+    get_str(file, "membrane_quadrature")?
+        .parse()
+        .map_err(|e: crate::error::Error| h5::Error::from(e.to_string()))
+}
+
 fn read_header(file: &h5::File) -> h5::Result<RunHeader> {
     Ok(RunHeader {
         program_version: get_str(file, "program_version")?,
@@ -1400,6 +1412,7 @@ fn read_header(file: &h5::File) -> h5::Result<RunHeader> {
             poisson: get_attr(file, "poisson")?,
             spontaneous_curvature: get_attr(file, "spontaneous_curvature")?,
             quadrature_degree: get_attr(file, "quadrature_degree")?,
+            membrane_quadrature: get_membrane_quadrature(file)?,
         },
         mesh_name: get_str(file, "mesh")?,
         mesh_level: get_opt(file, "mesh_level")?,

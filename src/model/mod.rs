@@ -33,34 +33,33 @@ pub mod sampled;
 pub mod vesicle;
 
 pub use sampled::{SampledSurface, SurfaceSampler};
-pub use vesicle::{check_solid_fraction, flat_cap_start, Energies, Parameters, TermIndex, Vesicle};
+pub use vesicle::{
+    check_solid_fraction, flat_cap_start, Energies, MembraneQuadrature, Parameters, TermIndex,
+    Vesicle,
+};
 
-/// The solid domain on the discretized surface: which elements are solid and the
-/// reference metric at each of their quadrature points.
+/// Reference metrics of the solid elements at the points of one quadrature rule.
 #[derive(Clone, Debug)]
-pub struct SolidPart {
-    pub is_solid: Vec<bool>,
-    /// Control points of the stress-free reference (kept to refine the vesicle).
-    pub reference_points: Vec<Vector3<f64>>,
-    reference_start: Vec<usize>,
-    reference: Vec<ReferenceMetric>,
-    /// `A_s0`: area of the stress-free reference configuration.
-    pub reference_area: f64,
+struct PointMetrics {
+    start: Vec<usize>,
+    metrics: Vec<ReferenceMetric>,
+    /// Reference area of each element by this rule (0 on fluid elements).
+    element_area: Vec<f64>,
 }
 
-impl SolidPart {
-    /// Reference metrics `G_αβ = A_α·A_β` of the limit surface of `reference` (control
-    /// points of the stress-free state) at the quadrature points of solid elements.
-    pub fn new(
+impl PointMetrics {
+    /// `G_αβ = A_α·A_β` of the limit surface of `reference` at `surface`'s points of
+    /// the solid elements.
+    fn new(
         surface: &LoopSurface,
-        is_solid: Vec<bool>,
+        is_solid: &[bool],
         reference: &[Vector3<f64>],
     ) -> Result<Self, GeometryError> {
-        let mut reference_start = Vec::with_capacity(surface.n_elements() + 1);
+        let mut start = Vec::with_capacity(surface.n_elements() + 1);
         let mut metrics = Vec::new();
-        let mut area = 0.0;
+        let mut element_area = vec![0.0; surface.n_elements()];
         for (e, &solid) in is_solid.iter().enumerate() {
-            reference_start.push(metrics.len());
+            start.push(metrics.len());
             if !solid {
                 continue;
             }
@@ -75,23 +74,91 @@ impl SolidPart {
                     });
                 }
                 let rm = ReferenceMetric::new(g);
-                area += surface.weight(e, q) * rm.area_element;
+                element_area[e] += surface.weight(e, q) * rm.area_element;
                 metrics.push(rm);
             }
         }
-        reference_start.push(metrics.len());
-        Ok(SolidPart {
-            is_solid,
-            reference_points: reference.to_vec(),
-            reference_start,
-            reference: metrics,
-            reference_area: area,
+        start.push(metrics.len());
+        Ok(PointMetrics {
+            start,
+            metrics,
+            element_area,
         })
     }
 
-    /// Reference metric of solid element e at its quadrature point q.
+    fn at(&self, e: usize, q: usize) -> &ReferenceMetric {
+        &self.metrics[self.start[e] + q]
+    }
+}
+
+/// The solid domain on the discretized surface: which elements are solid and the
+/// reference metric at each of their quadrature points (and at the membrane's
+/// points when the membrane has a rule of its own).
+#[derive(Clone, Debug)]
+pub struct SolidPart {
+    pub is_solid: Vec<bool>,
+    /// Control points of the stress-free reference (kept to refine the vesicle).
+    pub reference_points: Vec<Vector3<f64>>,
+    reference: PointMetrics,
+    /// At the points of the membrane's reduced rule ([`SolidPart::with_membrane_rule`]);
+    /// `None`: the membrane is integrated with the main rule.
+    membrane: Option<PointMetrics>,
+    /// `A_s0`: area of the stress-free reference configuration.
+    pub reference_area: f64,
+}
+
+impl SolidPart {
+    /// Reference metrics `G_αβ = A_α·A_β` of the limit surface of `reference` (control
+    /// points of the stress-free state) at the quadrature points of solid elements.
+    pub fn new(
+        surface: &LoopSurface,
+        is_solid: Vec<bool>,
+        reference: &[Vector3<f64>],
+    ) -> Result<Self, GeometryError> {
+        let metrics = PointMetrics::new(surface, &is_solid, reference)?;
+        Ok(SolidPart {
+            reference_area: metrics.element_area.iter().sum(),
+            is_solid,
+            reference_points: reference.to_vec(),
+            reference: metrics,
+            membrane: None,
+        })
+    }
+
+    /// The same solid with the membrane integrated on `membrane`'s (reduced) rule:
+    /// reference metrics at its points, their area elements scaled per element so
+    /// that the element's reference area is that of the main rule (module doc: a
+    /// constant strain then has the same energy under both rules).
+    pub fn with_membrane_rule(mut self, membrane: &LoopSurface) -> Result<Self, GeometryError> {
+        let mut metrics = PointMetrics::new(membrane, &self.is_solid, &self.reference_points)?;
+        for e in 0..membrane.n_elements() {
+            if !self.is_solid[e] {
+                continue;
+            }
+            let ratio = self.reference.element_area[e] / metrics.element_area[e];
+            for rm in &mut metrics.metrics[metrics.start[e]..metrics.start[e + 1]] {
+                rm.area_element *= ratio;
+            }
+            metrics.element_area[e] = self.reference.element_area[e];
+        }
+        self.membrane = Some(metrics);
+        Ok(self)
+    }
+
+    /// Reference metric of solid element e at its quadrature point q (main rule).
     pub fn reference_metric(&self, e: usize, q: usize) -> &ReferenceMetric {
-        &self.reference[self.reference_start[e] + q]
+        self.reference.at(e, q)
+    }
+
+    /// Whether the membrane has a rule of its own ([`SolidPart::with_membrane_rule`]).
+    pub fn has_membrane_rule(&self) -> bool {
+        self.membrane.is_some()
+    }
+
+    /// Reference metric of solid element e at point q of the membrane's rule (the
+    /// main rule's unless [`SolidPart::with_membrane_rule`]).
+    pub fn membrane_metric(&self, e: usize, q: usize) -> &ReferenceMetric {
+        self.membrane.as_ref().unwrap_or(&self.reference).at(e, q)
     }
 
     pub fn n_solid_elements(&self) -> usize {
@@ -136,12 +203,23 @@ pub struct Membrane {
     pub solid: Arc<SolidPart>,
 }
 
+/// Index of the membrane's reduced rule among the surfaces of an assembly
+/// ([`Vesicle::surfaces`]).
+pub const MEMBRANE_RULE: usize = 1;
+
 impl Integrand for Membrane {
     fn covers(&self, e: usize) -> bool {
         self.solid.is_solid[e]
     }
     fn slots(&self) -> Range<usize> {
         1..3
+    }
+    fn quadrature(&self) -> usize {
+        if self.solid.has_membrane_rule() {
+            MEMBRANE_RULE
+        } else {
+            0
+        }
     }
     #[inline]
     fn accumulate(
@@ -153,7 +231,7 @@ impl Integrand for Membrane {
         scale: f64,
         out: &mut DensityDerivs,
     ) {
-        SvkMembrane::new(self.material, *self.solid.reference_metric(e, q))
+        SvkMembrane::new(self.material, *self.solid.membrane_metric(e, q))
             .accumulate(jet, order, scale, out)
     }
 }

@@ -53,6 +53,49 @@ pub fn flat_cap_start(sphere: &TriMesh, phi: f64) -> Result<(TriMesh, SolidDomai
     Ok(flat_cap(sphere, phi / (1.0 - phi))?)
 }
 
+/// How the solid's membrane (strain) energy is integrated ([`super`] module doc).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MembraneQuadrature {
+    /// The main rule of every term (`quadrature_degree`).
+    #[default]
+    Full,
+    /// One point per element (Dunavant degree 1, the centroid), composite at
+    /// extraordinary elements as the main rule; the remedy for membrane locking.
+    Reduced,
+}
+
+impl MembraneQuadrature {
+    /// The name in run files, scenes and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            MembraneQuadrature::Full => "full",
+            MembraneQuadrature::Reduced => "reduced",
+        }
+    }
+}
+
+impl std::fmt::Display for MembraneQuadrature {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for MembraneQuadrature {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "full" => Ok(MembraneQuadrature::Full),
+            "reduced" => Ok(MembraneQuadrature::Reduced),
+            _ => Err(Error::Choice {
+                field: "membrane_quadrature",
+                value: s.to_string(),
+                allowed: "full, reduced",
+            }),
+        }
+    }
+}
+
 /// Physical and numerical parameters of a vesicle, in the reduced groups.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -71,6 +114,9 @@ pub struct Parameters {
     pub spontaneous_curvature: f64,
     /// Polynomial degree of the triangle quadrature (1, 2, 4, 5 or 6).
     pub quadrature_degree: u32,
+    /// The rule of the membrane term alone: `full` (the main rule) or `reduced`
+    /// (one point per element); absent in older run files and scenes, read as full.
+    pub membrane_quadrature: MembraneQuadrature,
 }
 
 impl Default for Parameters {
@@ -82,6 +128,7 @@ impl Default for Parameters {
             poisson: 1.0 / 3.0,
             spontaneous_curvature: 0.0,
             quadrature_degree: 6,
+            membrane_quadrature: MembraneQuadrature::Full,
         }
     }
 }
@@ -140,6 +187,9 @@ pub struct Vesicle {
     /// The control mesh (connectivity and the initial control points).
     pub mesh: TriMesh,
     pub surface: LoopSurface,
+    /// The membrane's reduced rule on the same control net, for a solid with
+    /// `membrane_quadrature = reduced` ([`Vesicle::surfaces`]).
+    pub membrane_surface: Option<LoopSurface>,
     pub assembler: Assembler,
     pub solid: Option<Arc<SolidPart>>,
     pub terms: Vec<Box<dyn Integrand + Send>>,
@@ -199,13 +249,19 @@ impl Vesicle {
         let rule = TriangleRule::dunavant(parameters.quadrature_degree)?;
         let surface = LoopSurface::new(&mesh, rule)?;
         let assembler = Assembler::new(&surface);
-        let solid = match solid {
-            Some((face_is_solid, reference)) => Some(Arc::new(SolidPart::new(
-                &surface,
-                face_is_solid,
-                &reference,
-            )?)),
-            None => None,
+        let (solid, membrane_surface) = match solid {
+            Some((face_is_solid, reference)) => {
+                let part = SolidPart::new(&surface, face_is_solid, &reference)?;
+                match parameters.membrane_quadrature {
+                    MembraneQuadrature::Full => (Some(Arc::new(part)), None),
+                    MembraneQuadrature::Reduced => {
+                        let reduced = LoopSurface::new(&mesh, TriangleRule::dunavant(1)?)?;
+                        let part = part.with_membrane_rule(&reduced)?;
+                        (Some(Arc::new(part)), Some(reduced))
+                    }
+                }
+            }
+            None => (None, None),
         };
         let (fluid_area_target, total_area) = match (&solid, parameters.solid_fraction) {
             (Some(s), Some(phi)) => {
@@ -253,6 +309,7 @@ impl Vesicle {
             parameters,
             mesh,
             surface,
+            membrane_surface,
             assembler,
             solid,
             terms,
@@ -330,6 +387,14 @@ impl Vesicle {
             .collect()
     }
 
+    /// The surfaces of the quadrature rules of the terms: the main rule, then the
+    /// membrane's reduced one if any (at [`super::MEMBRANE_RULE`]).
+    pub fn surfaces(&self) -> Vec<&LoopSurface> {
+        std::iter::once(&self.surface)
+            .chain(self.membrane_surface.as_ref())
+            .collect()
+    }
+
     /// Buffers for [`Vesicle::assemble`].
     pub fn workspace(&self) -> Assembly {
         self.assembler
@@ -345,8 +410,8 @@ impl Vesicle {
         order: Order,
         ws: &mut Assembly,
     ) {
-        self.assembler.assemble(
-            &self.surface,
+        self.assembler.assemble_on(
+            &self.surfaces(),
             x,
             &self.integrands(),
             coefficients,

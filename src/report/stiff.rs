@@ -135,7 +135,7 @@
 use super::Section;
 use crate::error::Result;
 use crate::mesh::icosphere;
-use crate::model::{Parameters, Vesicle};
+use crate::model::{MembraneQuadrature, Parameters, Vesicle};
 use crate::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets};
 use crate::stability::{Condition, Stability};
 use std::fmt::Write;
@@ -394,11 +394,13 @@ pub fn warm_sequence(
     Ok(done)
 }
 
-/// The composite roll (Φ = 0.15, β = 1, v̄ = 0.95, quadrature of the given degree)
-/// at each t̄ of `tbars` by [`warm_sequence`] (module doc).
+/// The composite roll (Φ = 0.15, β = 1, v̄ = 0.95, quadrature of the given degree,
+/// membrane term on the main or the reduced rule) at each t̄ of `tbars` by
+/// [`warm_sequence`] (module doc).
 pub fn membrane_locking(
     level: u32,
     quadrature_degree: u32,
+    membrane_quadrature: MembraneQuadrature,
     tbars: &[f64],
 ) -> Result<Vec<SequenceStep>> {
     let sequence: Vec<(Parameters, f64)> = tbars
@@ -406,6 +408,7 @@ pub fn membrane_locking(
         .map(|&tbar| {
             let parameters = Parameters {
                 quadrature_degree,
+                membrane_quadrature,
                 ..composite(tbar, 1.0)
             };
             (parameters, 0.95)
@@ -595,12 +598,16 @@ pub fn stiff_cases(level: u32) -> Result<Section> {
         level + 1
     )
     .ok();
-    let sequences: [(u32, &[f64]); 2] = [(level, &LOCKING_TBARS), (level + 1, &FINE_LOCKING_TBARS)];
-    for (l, tbars) in sequences {
-        let steps = membrane_locking(l, Parameters::default().quadrature_degree, tbars)?;
+    let sequences: [(u32, MembraneQuadrature, &[f64]); 3] = [
+        (level, MembraneQuadrature::Full, &LOCKING_TBARS),
+        (level, MembraneQuadrature::Reduced, &LOCKING_TBARS),
+        (level + 1, MembraneQuadrature::Full, &FINE_LOCKING_TBARS),
+    ];
+    for (l, rule, tbars) in sequences {
+        let steps = membrane_locking(l, Parameters::default().quadrature_degree, rule, tbars)?;
         writeln!(
             md,
-            "\n**Membrane locking, level {l}** (Φ = 0.15, β = 1, v̄ = 0.95, relative residual below {LOCKING_TOLERANCE:.0e}; t̄ = {:.0e} from the flat cap, each next t̄ solved from the previous state)\n",
+            "\n**Membrane locking, level {l}, membrane quadrature {rule}** (Φ = 0.15, β = 1, v̄ = 0.95, relative residual below {LOCKING_TOLERANCE:.0e}; t̄ = {:.0e} from the flat cap, each next t̄ solved from the previous state)\n",
             tbars[0]
         )
         .ok();

@@ -172,6 +172,15 @@ impl LoopSurface {
         &self.control[self.control_start[e]..self.control_start[e + 1]]
     }
 
+    /// Whether `other` has the same elements with the same control points in the same
+    /// order (as two rules tabulated on one control mesh have), so that both can be
+    /// assembled into one Hessian pattern.
+    pub fn same_control_net(&self, other: &LoopSurface) -> bool {
+        self.faces == other.faces
+            && self.control_start == other.control_start
+            && self.control == other.control
+    }
+
     pub fn is_regular(&self, e: usize) -> bool {
         self.table_of[e] == 0
     }

@@ -1,0 +1,330 @@
+//! Reduced (one-point) integration of the membrane term (`membrane_quadrature =
+//! reduced`, src/model/mod.rs): its derivatives against finite differences, the
+//! patch test (a constant strain has the same energy under both rules), the absence
+//! of spurious zero-energy (hourglass) modes at an equilibrium, and convergence of a
+//! level-3 composite solve; the locking sequence itself behind `#[ignore]`.
+
+mod common;
+
+use common::dense::dense_eigenvalues;
+use common::{icosphere, Rng};
+use faer::{Mat, Side};
+use nalgebra::{Matrix3, Vector3};
+use std::ops::Range;
+use vesicle::assembly::Integrand;
+use vesicle::energy::{DensityDerivs, Order};
+use vesicle::geometry::Jet;
+use vesicle::model::check::check_derivatives;
+use vesicle::model::{MembraneQuadrature, Parameters, Vesicle};
+use vesicle::report::stiff::{membrane_locking, LOCKING_TBARS, LOCKING_TOLERANCE};
+use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets};
+use vesicle::stability::Stability;
+
+fn composite(level: u32, tbar: f64, rule: MembraneQuadrature) -> Vesicle {
+    let p = Parameters {
+        solid_fraction: Some(0.15),
+        tbar,
+        beta: 1.0,
+        membrane_quadrature: rule,
+        ..Parameters::default()
+    };
+    Vesicle::new(&icosphere(level), p).unwrap()
+}
+
+fn displaced(x: &[Vector3<f64>], amplitude: f64, seed: u64) -> Vec<Vector3<f64>> {
+    let mut rng = Rng(seed);
+    x.iter().map(|p| p + amplitude * rng.vector()).collect()
+}
+
+#[test]
+fn reduced_membrane_matches_finite_differences() {
+    for level in [2, 3] {
+        let v = composite(level, 0.05, MembraneQuadrature::Reduced);
+        let solid = v.solid.as_ref().unwrap();
+        let membrane = v.membrane_surface.as_ref().unwrap();
+        // Both kinds of solid element are checked: regular ones (one point) and
+        // extraordinary ones (the composite rule, one point per piece).
+        let solid_elements = |regular: bool| {
+            (0..membrane.n_elements())
+                .filter(|&e| solid.is_solid[e] && membrane.is_regular(e) == regular)
+                .count()
+        };
+        assert!(solid_elements(true) > 0 && solid_elements(false) > 0);
+        let regular = (0..membrane.n_elements())
+            .find(|&e| membrane.is_regular(e))
+            .unwrap();
+        assert_eq!(membrane.n_quadrature_points(regular), 1);
+        let x = displaced(&v.mesh.vertices, 0.03, 11 + u64::from(level));
+        assert!(v.energies(&x).strain > 0.0);
+        let check = check_derivatives(&v, &x, 3, 5);
+        let strain = check.per_term.iter().find(|t| t.name == "strain").unwrap();
+        for t in &check.per_term {
+            assert!(
+                t.gradient_rel_error < 1e-7 && t.hessian_rel_error < 1e-7,
+                "level {level}, {}: gradient {:e}, Hessian {:e}",
+                t.name,
+                t.gradient_rel_error,
+                t.hessian_rel_error
+            );
+        }
+        assert!(strain.hessian_rel_error > 0.0);
+    }
+}
+
+/// The solid's reference control points, mapped by `f` about the reference's
+/// centroid; the other vertices (fluid) stay at the reference too, so every solid
+/// element's strain is that of `f` alone.
+fn mapped_reference(v: &Vesicle, f: Matrix3<f64>) -> Vec<Vector3<f64>> {
+    let reference = &v.solid.as_ref().unwrap().reference_points;
+    let c = reference.iter().sum::<Vector3<f64>>() / reference.len() as f64;
+    reference.iter().map(|p| c + f * (p - c)).collect()
+}
+
+#[test]
+fn constant_strain_has_the_same_energy_under_both_rules() {
+    // The flat cap's reference is the plane z = const; an in-plane affine map of it
+    // strains every solid point by the same Green strain, so W is constant and the
+    // energy is W A_s0 under either rule (the reduced rule's weights carry the full
+    // rule's element reference areas).
+    let full = composite(3, 1e-2, MembraneQuadrature::Full);
+    let reduced = composite(3, 1e-2, MembraneQuadrature::Reduced);
+    let reference = &full.solid.as_ref().unwrap().reference_points;
+    let solid = full.solid.as_ref().unwrap();
+    let z: Vec<f64> = (0..full.n_vertices())
+        .filter(|&i| {
+            (0..full.surface.n_elements()).any(|e| {
+                solid.is_solid[e] && full.surface.control_points(e).contains(&(i as u32))
+            })
+        })
+        .map(|i| reference[i].z)
+        .collect();
+    let spread = z.iter().cloned().fold(f64::MIN, f64::max) - z.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(spread < 1e-12, "the solid's reference is flat in z ({spread:e})");
+    let stretch = Matrix3::new(1.08, 0.03, 0.0, -0.02, 0.95, 0.0, 0.0, 0.0, 1.0);
+    let x = mapped_reference(&full, stretch);
+    let (ef, er) = (full.energies(&x).strain, reduced.energies(&x).strain);
+    // The exact value: W of the plane strain E = ½(FᵀF − I) times A_s0.
+    let e = 0.5 * (stretch.transpose() * stretch - Matrix3::identity());
+    let (nu, young) = (full.parameters.poisson, full.young_modulus);
+    let e2 = e.fixed_view::<2, 2>(0, 0);
+    let w = young / (2.0 * (1.0 + nu))
+        * ((e2 * e2).trace() + nu / (1.0 - nu) * e2.trace().powi(2));
+    let exact = w * solid.reference_area;
+    assert!(ef > 0.0);
+    assert!((ef / exact - 1.0).abs() < 1e-12, "full {ef} vs exact {exact}");
+    assert!((er / exact - 1.0).abs() < 1e-12, "reduced {er} vs exact {exact}");
+    // A non-constant strain is integrated differently: the rules are not the same.
+    let bent: Vec<Vector3<f64>> = x
+        .iter()
+        .map(|p| p + Vector3::new(0.0, 0.0, 0.3 * p.x * p.x))
+        .collect();
+    let (bf, br) = (full.energies(&bent).strain, reduced.energies(&bent).strain);
+    assert!((bf / br - 1.0).abs() > 1e-6, "full {bf} reduced {br}");
+}
+
+/// A term restricted to the solid elements.
+struct OnSolid<'a> {
+    inner: &'a dyn Integrand,
+    solid: &'a [bool],
+}
+
+impl Integrand for OnSolid<'_> {
+    fn covers(&self, e: usize) -> bool {
+        self.solid[e] && self.inner.covers(e)
+    }
+    fn slots(&self) -> Range<usize> {
+        self.inner.slots()
+    }
+    fn quadrature(&self) -> usize {
+        self.inner.quadrature()
+    }
+    fn accumulate(
+        &self,
+        e: usize,
+        q: usize,
+        jet: &Jet,
+        order: Order,
+        scale: f64,
+        out: &mut DensityDerivs,
+    ) {
+        self.inner.accumulate(e, q, jet, order, scale, out)
+    }
+}
+
+/// Eigenvalues of the Hessian of membrane + bending of the solid elements at the
+/// solid's flat, stress-free reference, restricted to the control points of solid
+/// elements (in-plane and out-of-plane components apart), each with the number
+/// below 1e-10 of the largest.
+fn flat_patch_zero_modes(v: &Vesicle) -> [usize; 2] {
+    let solid = v.solid.as_ref().unwrap();
+    let i = v.index;
+    let terms = [
+        OnSolid {
+            inner: v.terms[i.strain.unwrap()].as_ref(),
+            solid: &solid.is_solid,
+        },
+        OnSolid {
+            inner: v.terms[i.bending].as_ref(),
+            solid: &solid.is_solid,
+        },
+    ];
+    let terms: Vec<&dyn Integrand> = terms.iter().map(|t| t as &dyn Integrand).collect();
+    let mut ws = v.assembler.workspace(2, v.surface.n_elements());
+    let x = &solid.reference_points;
+    v.assembler
+        .assemble_on(&v.surfaces(), x, &terms, &[1.0, 1.0], Order::Hessian, &mut ws);
+    let mut patch: Vec<usize> = (0..v.surface.n_elements())
+        .filter(|&e| solid.is_solid[e])
+        .flat_map(|e| v.surface.control_points(e).iter().map(|&c| c as usize))
+        .collect();
+    patch.sort_unstable();
+    patch.dedup();
+    let pattern = v.assembler.pattern();
+    let n = pattern.n_dofs();
+    let mut dense = Mat::<f64>::zeros(n, n);
+    for j in 0..n {
+        for p in pattern.col_ptr()[j]..pattern.col_ptr()[j + 1] {
+            let r = pattern.row_idx()[p];
+            dense[(r, j)] = ws.hessian[p];
+            dense[(j, r)] = ws.hessian[p];
+        }
+    }
+    // In-plane (x, y) and out-of-plane (z) components: the reference is the plane
+    // z = const, where the two blocks decouple (no stress, no curvature).
+    [&[0usize, 1][..], &[2usize][..]].map(|components| {
+        let dofs: Vec<usize> = patch
+            .iter()
+            .flat_map(|&c| components.iter().map(move |&k| 3 * c + k))
+            .collect();
+        let block = Mat::<f64>::from_fn(dofs.len(), dofs.len(), |a, b| dense[(dofs[a], dofs[b])]);
+        let eigen = block.self_adjoint_eigen(Side::Lower).unwrap();
+        let s = eigen.S();
+        let values: Vec<f64> = (0..dofs.len()).map(|k| s[k]).collect();
+        let largest = values.iter().fold(0.0f64, |m, l| m.max(l.abs()));
+        values.iter().filter(|l| l.abs() < 1e-10 * largest).count()
+    })
+}
+
+#[test]
+fn no_hourglass_modes_on_the_flat_solid_patch() {
+    // An hourglass mode of the one-point membrane is an in-plane motion of the flat
+    // patch that strains no membrane point: a zero eigenvalue of the in-plane block
+    // beyond the 3 rigid in-plane motions. Out of plane, the membrane is stiff only
+    // at second order (no stress), so that block is the bending's, the same for
+    // both rules (its zero modes are the discrete w with Δw = 0 at every point).
+    let full = flat_patch_zero_modes(&composite(3, 1e-2, MembraneQuadrature::Full));
+    let reduced = flat_patch_zero_modes(&composite(3, 1e-2, MembraneQuadrature::Reduced));
+    println!("zero modes (in-plane, out-of-plane): full {full:?}, reduced {reduced:?}");
+    assert_eq!(full[0], 3, "full rule: the rigid in-plane motions only");
+    assert_eq!(reduced, full);
+}
+
+fn solved(v: &Vesicle, tolerance: f64) -> (Equilibrium, usize) {
+    let settings = NewtonSettings {
+        tolerance,
+        ..NewtonSettings::default()
+    };
+    let mut solver = NewtonSolver::new(v, settings).unwrap();
+    let start = solver.start_at(&v.mesh.vertices);
+    let targets = Targets {
+        fluid_area: v.fluid_area_target,
+        volume: v.reduced.volume_at(0.95),
+    };
+    let eq = solver.solve(start, targets).unwrap();
+    let steps = solver
+        .last_history()
+        .iter()
+        .filter(|h| h.step_length > 0.0)
+        .count();
+    (eq, steps)
+}
+
+/// Eigenvalues of the constrained, mass-weighted Hessian whose modulus is below
+/// `relative` times the largest one.
+fn near_zero(v: &Vesicle, eq: &Equilibrium, relative: f64) -> (usize, Vec<f64>) {
+    let mut stability = Stability::new(v).unwrap();
+    let p = stability.reduced_problem(&eq.state).unwrap();
+    let eigenvalues = dense_eigenvalues(&stability, &p);
+    let largest = eigenvalues.iter().fold(0.0f64, |m, l| m.max(l.abs()));
+    let count = eigenvalues
+        .iter()
+        .filter(|l| l.abs() < relative * largest)
+        .count();
+    (count, eigenvalues)
+}
+
+#[test]
+fn reduced_membrane_adds_no_zero_energy_modes_at_an_equilibrium() {
+    // Level 2 (162 vertices): dense eigenvalues in a second. An hourglass mode of the
+    // one-point membrane would be an in-plane solid motion with no membrane energy,
+    // stiff only in bending: an eigenvalue many orders below the membrane's.
+    let mut counts = Vec::new();
+    for rule in [MembraneQuadrature::Full, MembraneQuadrature::Reduced] {
+        let v = composite(2, 1e-2, rule);
+        let (eq, _) = solved(&v, 1e-10);
+        assert_eq!(eq.n_neg, 0, "{rule}: a stable equilibrium");
+        let (count, eigenvalues) = near_zero(&v, &eq, 1e-8);
+        println!(
+            "{rule}: {count} below 1e-8 of the largest; lowest {:?}, largest {:e}",
+            &eigenvalues[..6],
+            eigenvalues.last().unwrap()
+        );
+        counts.push((count, eigenvalues));
+    }
+    assert_eq!(counts[0].0, counts[1].0, "as many near-zero eigenvalues");
+    // The lowest eigenvalues (bending-dominated modes) move little between the rules.
+    for k in counts[0].0..counts[0].0 + 4 {
+        let (f, r) = (counts[0].1[k], counts[1].1[k]);
+        assert!(r > 0.3 * f, "eigenvalue {k}: full {f}, reduced {r}");
+    }
+}
+
+#[test]
+fn a_level_3_composite_converges_with_the_reduced_membrane() {
+    let v = composite(3, 1e-2, MembraneQuadrature::Reduced);
+    let (eq, steps) = solved(&v, NewtonSettings::default().tolerance);
+    assert!(eq.last.residual < NewtonSettings::default().tolerance);
+    assert_eq!(eq.n_neg, 0);
+    let e = v.energies(&eq.state.x);
+    let solid = v.solid.as_ref().unwrap();
+    assert!((e.solid_area / solid.reference_area - 1.0).abs() < 1e-2);
+    println!(
+        "level 3 reduced: {steps} steps, Ē = {:.6}, E_strain = {:.3e}",
+        v.reduced.energy(e.bending + e.strain),
+        v.reduced.energy(e.strain)
+    );
+}
+
+/// The locking sequence of src/report/stiff.rs with the reduced membrane on level 3
+/// (minutes on one thread): prints Ē, E_strain and iterations per t̄.
+#[test]
+#[ignore]
+fn locking_sequence_with_the_reduced_membrane() {
+    let level: u32 = std::env::var("LOCKING_LEVEL").map_or(3, |s| s.parse().unwrap());
+    let steps = membrane_locking(
+        level,
+        Parameters::default().quadrature_degree,
+        MembraneQuadrature::Reduced,
+        &LOCKING_TBARS,
+    )
+    .unwrap();
+    println!("level {level}, reduced membrane, tolerance {LOCKING_TOLERANCE:e}");
+    println!("tbar  E  E_bend  E_strain  n_neg  iterations  lambda_min/lambda_max  solve_s");
+    for s in &steps {
+        match &s.result {
+            Ok(m) => println!(
+                "{:.0e} {:.6} {:.6} {:.3e} {} {} {:?} {:.1}",
+                s.parameters.tbar,
+                m.energy,
+                m.bending,
+                m.strain,
+                m.eq.n_neg,
+                s.iterations,
+                m.condition.as_ref().map(|c| (c.smallest, c.largest)),
+                s.wall_s
+            ),
+            Err(why) => println!("{:.0e} failed after {}: {why}", s.parameters.tbar, s.iterations),
+        }
+    }
+    assert!(steps.iter().all(|s| s.result.is_ok()));
+}
