@@ -271,6 +271,42 @@ fn energy_passes_the_physics_flags_through() {
     assert_eq!(p["quadrature_degree"], 4);
 }
 
+#[test]
+fn the_membrane_quadrature_flag_reaches_the_model_and_bad_values_are_named() {
+    let energy = |rule: &str| {
+        json(&[
+            "energy",
+            "--mesh",
+            "meshes/icosphere-3.off",
+            "--solid-fraction",
+            "0.15",
+            "--membrane-quadrature",
+            rule,
+            "--json",
+        ])
+    };
+    let (full, reduced) = (energy("full"), energy("reduced"));
+    assert_eq!(full["parameters"]["membrane_quadrature"], "full");
+    assert_eq!(reduced["parameters"]["membrane_quadrature"], "reduced");
+    // The flat cap is its own reference: unstrained under either rule, and the
+    // bending (on the main rule) is the same.
+    assert_eq!(number(&full, "strain"), 0.0);
+    assert_eq!(number(&reduced, "strain"), 0.0);
+    assert_eq!(number(&full, "bending"), number(&reduced, "bending"));
+    fails_with(
+        &[
+            "energy",
+            "--mesh",
+            "meshes/icosphere-3.off",
+            "--solid-fraction",
+            "0.15",
+            "--membrane-quadrature",
+            "half",
+        ],
+        &["membrane_quadrature", "half", "full, reduced"],
+    );
+}
+
 // ------------------------------------------------------------------ errors
 
 #[test]

@@ -580,3 +580,73 @@ fn bad_run_files_and_outputs_are_reported() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("--out"), "{}", stderr(&out));
 }
+
+#[test]
+fn the_membrane_rule_is_stored_and_older_files_read_as_full() {
+    use hdf5_metno as h5;
+    use vesicle::model::MembraneQuadrature;
+    let dir = scratch_dir("membrane-rule");
+    let parameters = Parameters {
+        solid_fraction: Some(0.15),
+        membrane_quadrature: MembraneQuadrature::Reduced,
+        ..Parameters::default()
+    };
+    let v = Vesicle::new(&icosphere(2), parameters).unwrap();
+    let sampler = SurfaceSampler::new(&v).unwrap();
+    let header = RunHeader::new(
+        &v,
+        "icosphere level 2".into(),
+        "flat-cap".into(),
+        None,
+        1e-10,
+        40,
+    );
+    let mesh = RunMesh::new(&icosphere(2), &v, &sampler);
+    let start = State {
+        x: v.mesh.vertices.clone(),
+        tension: 0.0,
+        pressure: 0.0,
+    };
+    let path = dir.join("run.h5");
+    RunWriter::create(&path, &header, &mesh, &start, false)
+        .unwrap()
+        .finish()
+        .unwrap();
+    let run = RunFile::open(&path).unwrap();
+    assert_eq!(run.parameters(), parameters);
+    assert!(run.vesicle().unwrap().membrane_surface.is_some());
+    drop(run);
+    // A file written before the field existed has no attribute: the main rule.
+    h5::File::open_rw(&path)
+        .unwrap()
+        .delete_attr("membrane_quadrature")
+        .unwrap();
+    let run = RunFile::open(&path).unwrap();
+    assert_eq!(
+        run.parameters().membrane_quadrature,
+        MembraneQuadrature::Full
+    );
+    assert!(run.vesicle().unwrap().membrane_surface.is_none());
+    drop(run);
+    // A value that is neither is refused, naming the field and the allowed values.
+    {
+        let file = h5::File::open_rw(&path).unwrap();
+        let value: h5::types::VarLenUnicode = "half".parse().unwrap();
+        file.new_attr::<h5::types::VarLenUnicode>()
+            .shape(())
+            .create("membrane_quadrature")
+            .unwrap()
+            .write_scalar(&value)
+            .unwrap();
+    }
+    let err = RunFile::open(&path)
+        .err()
+        .expect("a bad rule is refused")
+        .to_string();
+    assert!(
+        err.contains("membrane_quadrature")
+            && err.contains("half")
+            && err.contains("full, reduced"),
+        "{err}"
+    );
+}

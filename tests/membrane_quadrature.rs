@@ -92,14 +92,17 @@ fn constant_strain_has_the_same_energy_under_both_rules() {
     let solid = full.solid.as_ref().unwrap();
     let z: Vec<f64> = (0..full.n_vertices())
         .filter(|&i| {
-            (0..full.surface.n_elements()).any(|e| {
-                solid.is_solid[e] && full.surface.control_points(e).contains(&(i as u32))
-            })
+            (0..full.surface.n_elements())
+                .any(|e| solid.is_solid[e] && full.surface.control_points(e).contains(&(i as u32)))
         })
         .map(|i| reference[i].z)
         .collect();
-    let spread = z.iter().cloned().fold(f64::MIN, f64::max) - z.iter().cloned().fold(f64::MAX, f64::min);
-    assert!(spread < 1e-12, "the solid's reference is flat in z ({spread:e})");
+    let spread =
+        z.iter().cloned().fold(f64::MIN, f64::max) - z.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(
+        spread < 1e-12,
+        "the solid's reference is flat in z ({spread:e})"
+    );
     let stretch = Matrix3::new(1.08, 0.03, 0.0, -0.02, 0.95, 0.0, 0.0, 0.0, 1.0);
     let x = mapped_reference(&full, stretch);
     let (ef, er) = (full.energies(&x).strain, reduced.energies(&x).strain);
@@ -107,12 +110,17 @@ fn constant_strain_has_the_same_energy_under_both_rules() {
     let e = 0.5 * (stretch.transpose() * stretch - Matrix3::identity());
     let (nu, young) = (full.parameters.poisson, full.young_modulus);
     let e2 = e.fixed_view::<2, 2>(0, 0);
-    let w = young / (2.0 * (1.0 + nu))
-        * ((e2 * e2).trace() + nu / (1.0 - nu) * e2.trace().powi(2));
+    let w = young / (2.0 * (1.0 + nu)) * ((e2 * e2).trace() + nu / (1.0 - nu) * e2.trace().powi(2));
     let exact = w * solid.reference_area;
     assert!(ef > 0.0);
-    assert!((ef / exact - 1.0).abs() < 1e-12, "full {ef} vs exact {exact}");
-    assert!((er / exact - 1.0).abs() < 1e-12, "reduced {er} vs exact {exact}");
+    assert!(
+        (ef / exact - 1.0).abs() < 1e-12,
+        "full {ef} vs exact {exact}"
+    );
+    assert!(
+        (er / exact - 1.0).abs() < 1e-12,
+        "reduced {er} vs exact {exact}"
+    );
     // A non-constant strain is integrated differently: the rules are not the same.
     let bent: Vec<Vector3<f64>> = x
         .iter()
@@ -171,8 +179,14 @@ fn flat_patch_zero_modes(v: &Vesicle) -> [usize; 2] {
     let terms: Vec<&dyn Integrand> = terms.iter().map(|t| t as &dyn Integrand).collect();
     let mut ws = v.assembler.workspace(2, v.surface.n_elements());
     let x = &solid.reference_points;
-    v.assembler
-        .assemble_on(&v.surfaces(), x, &terms, &[1.0, 1.0], Order::Hessian, &mut ws);
+    v.assembler.assemble_on(
+        &v.surfaces(),
+        x,
+        &terms,
+        &[1.0, 1.0],
+        Order::Hessian,
+        &mut ws,
+    );
     let mut patch: Vec<usize> = (0..v.surface.n_elements())
         .filter(|&e| solid.is_solid[e])
         .flat_map(|e| v.surface.control_points(e).iter().map(|&c| c as usize))
@@ -295,20 +309,23 @@ fn a_level_3_composite_converges_with_the_reduced_membrane() {
     );
 }
 
-/// The locking sequence of src/report/stiff.rs with the reduced membrane on level 3
-/// (minutes on one thread): prints Ē, E_strain and iterations per t̄.
+/// The locking sequence of src/report/stiff.rs on level 3, reduced membrane by
+/// default (4 minutes on one thread): prints Ē, E_strain and iterations per t̄.
 #[test]
 #[ignore]
-fn locking_sequence_with_the_reduced_membrane() {
+fn locking_sequence() {
+    // LOCKING_RULE=full gives the reference sequence with the same printout.
     let level: u32 = std::env::var("LOCKING_LEVEL").map_or(3, |s| s.parse().unwrap());
+    let rule: MembraneQuadrature =
+        std::env::var("LOCKING_RULE").map_or(MembraneQuadrature::Reduced, |s| s.parse().unwrap());
     let steps = membrane_locking(
         level,
         Parameters::default().quadrature_degree,
-        MembraneQuadrature::Reduced,
+        rule,
         &LOCKING_TBARS,
     )
     .unwrap();
-    println!("level {level}, reduced membrane, tolerance {LOCKING_TOLERANCE:e}");
+    println!("level {level}, membrane quadrature {rule}, tolerance {LOCKING_TOLERANCE:e}");
     println!("tbar  E  E_bend  E_strain  n_neg  iterations  lambda_min/lambda_max  solve_s");
     for s in &steps {
         match &s.result {
@@ -323,7 +340,10 @@ fn locking_sequence_with_the_reduced_membrane() {
                 m.condition.as_ref().map(|c| (c.smallest, c.largest)),
                 s.wall_s
             ),
-            Err(why) => println!("{:.0e} failed after {}: {why}", s.parameters.tbar, s.iterations),
+            Err(why) => println!(
+                "{:.0e} failed after {}: {why}",
+                s.parameters.tbar, s.iterations
+            ),
         }
     }
     assert!(steps.iter().all(|s| s.result.is_ok()));

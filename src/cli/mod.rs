@@ -33,8 +33,8 @@ use vesicle::error::{Error, Result};
 use vesicle::io::run_file::{RunFile, StoredState};
 use vesicle::io::Scene;
 use vesicle::mesh::{read_mesh, SolidDomain, TriMesh};
-use vesicle::model::{MembraneQuadrature, Parameters};
 use vesicle::model::{check_solid_fraction, flat_cap_start};
+use vesicle::model::{MembraneQuadrature, Parameters};
 use vesicle::solve::newton::Failure;
 use vesicle::subdivision::TriangleRule;
 

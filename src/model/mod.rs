@@ -13,6 +13,33 @@
 //!
 //! A pure-fluid vesicle has no [`SolidPart`] and builds no solid data at all.
 //!
+//! # Reduced integration of the membrane (`membrane_quadrature = reduced`)
+//! Against membrane locking of thin solids (src/report/stiff.rs) the strain energy
+//! alone may be integrated with one point per element — Dunavant degree 1, the
+//! centroid, composite towards extraordinary corners as the main rule (one point per
+//! piece) — while bending, areas and volume keep the main rule (bending needs it:
+//! with one point for every term the composite ends on a saddle). Fewer membrane
+//! points impose fewer discrete inextensibility constraints (3 per point, against
+//! about 4.5 control-point degrees of freedom per element), so more nearly isometric
+//! shapes stay available as Y grows.
+//!
+//! Decision: a second [`LoopSurface`] with the one-point rule on the same control
+//! net, the [`Membrane`] integrand placed on it ([`Integrand::quadrature`]), and the
+//! assembler running each element through the points of both rules into one
+//! workspace and Hessian pattern (which depend on the control net only). Not the
+//! element-averaged strain `ε̄ = Σ_q w_q J_q ε(q) / A_e` with `W(ε̄)`: that energy is
+//! not a sum of point densities, so it would need its own element kernel (the chain
+//! rule through all points of an element) beside the per-point one; the point rule
+//! reuses the density, its derivatives and their tests unchanged.
+//!
+//! Weights: at the reduced points the reference area element is scaled per element
+//! so that the element's reference area is the main rule's,
+//! `J'_q = J_q A_e^main / Σ_q' w_q' J_q'` ([`SolidPart::with_membrane_rule`]). A
+//! constant strain (W constant over the element) then has exactly the energy
+//! `W A_e` under both rules — the patch test — and A_s0 is one number for both;
+//! without it the one-point rule would integrate the reference area `∫ sqrt(det G)`,
+//! not constant on a Loop element, with its own O(h²) error.
+//!
 //! Units: lengths in units of the control mesh, `B_f = 1`. Reduced quantities are
 //! formed by [`Reduced`] with `R = sqrt(A/4π)`, `A = A_f0 + A_s0`.
 

@@ -116,21 +116,54 @@
 //! (against 1.1604 and 1.2944 with degree 6), and with the 1-point rule the
 //! t̄ = 1e-2 solve ends on a saddle (n_neg = 2) and 1e-3 does not converge.
 //!
-//! # Remedy (not implemented)
-//! Reduced integration of the membrane term alone, keeping degree 6 for bending,
-//! area and volume: the strain energy evaluated at one point per solid element
-//! leaves 3 membrane constraints per element against ≈ 4.5 control-point degrees
-//! of freedom per element (3 per vertex, half a vertex per face), where the
-//! 12-point rule imposes 36; the 3-point rule (9 per element) is the measurement
-//! above. Cost: a second set of Loop basis tables at the reduced points for the
-//! solid elements only (memory ∝ solid elements), a membrane assembly over fewer
-//! points (cheaper than now), and the risk of in-plane zero-energy (hourglass)
-//! modes, which the stability analysis would show as near-zero eigenvalues of solid
-//! modes. It touches the subdivision tables, the membrane integrand and the
-//! assembler, and needs a patch test (a flat sheet bent into a cylinder must keep
-//! E_strain → 0 as t̄ → 0 on a fixed mesh). The cheaper alternative is a finer mesh
-//! for thin solids (level 4 costs about 4× per Newton step), which only delays the
-//! onset.
+//! # Remedy: reduced integration of the membrane term
+//! `membrane_quadrature = reduced` (src/model/mod.rs) integrates the strain energy
+//! alone with one point per element (composite at extraordinary elements), keeping
+//! degree 6 for bending, area and volume: 3 membrane constraints per element against
+//! ≈ 4.5 control-point degrees of freedom per element, where the 12-point rule
+//! imposes 36. The flat-patch test (tests/membrane_quadrature.rs) finds no hourglass
+//! mode: the in-plane membrane Hessian of the flat, stress-free level-3 solid has the
+//! 3 rigid in-plane zero modes only, as with the full rule.
+//!
+//! Measured, the same sequence (level 3, reduced membrane; `LOCKING_RULE=reduced
+//! RAYON_NUM_THREADS=1 cargo test --release --test membrane_quadrature
+//! locking_sequence -- --ignored --nocapture`, 4 min), next to the full rule on levels 3
+//! and 4 (table above):
+//!
+//! ```text
+//! t̄      Ē: L3 reduced | L3 full | L4 full   E_strain: L3 reduced | L3 full   steps: red. | full  λ̄_min: red. | full
+//! 1e-2   1.111243 | 1.111586 | 1.110218      4.45e-3 | 4.45e-3               123 | 366        3.5 | 3.9
+//! 3e-3   1.119888 | 1.121367 |    —          3.48e-3 | 4.11e-3               350 |  24        3.6 | 4.8
+//! 1e-3   1.124821 | 1.130794 | 1.127316      1.89e-3 | 4.80e-3                43 |  20        4.4 | 4.9
+//! 3e-4   1.129896 | 1.143910 | 1.133847      3.28e-3 | 5.97e-3                47 |  33        4.6 | 4.8
+//! 1e-4   1.141782 | 1.160410 | 1.140041      7.43e-3 | 1.07e-2               441 | 239        6.1 | 3.7
+//! 3e-5   1.165855 | 1.206454 | 1.150814      1.34e-2 | 2.96e-2               490 | 432        7.9 | 22.5
+//! 1e-5   1.203808 | 1.294396 |    —          2.20e-2 | 5.05e-2               548 | 464       27.5 | 55.9
+//! ```
+//! (level 3 both rules from the same command, `LOCKING_RULE=full` for the full one,
+//! 5 min; its Ē agrees with the table above to 3e-5, the tolerance being 1e-6; all
+//! converged with n_neg = 0; steps are Newton steps of each warm-started solve;
+//! λ̄_min the lowest reduced eigenvalue. λ̄_max is that of the full rule within 4%
+//! for t̄ ≤ 3e-3, but 7.1e6 against 1.07e6 at t̄ = 1e-2, not investigated.)
+//!
+//! Verdict: the remedy helps but does not remove locking. Down to t̄ = 1e-3 the
+//! reduced level 3 behaves as unlocked, E_strain falling (4.45e-3 → 1.9e-3), and
+//! down to 1e-4 Ē follows level 4, the level-3/level-4 gap being 2.5e-3 at 1e-3, 3.9e-3 at 3e-4
+//! and 1.7e-3 at 1e-4 (against 3.5e-3, 1.0e-2 and 2.0e-2 with the full rule): reduced
+//! level 3 at t̄ = 1e-4 is as close to level 4 as full level 3 is at 1e-2. Below
+//! 1e-3 it locks too, later and less: E_strain grows again from its minimum 1.9e-3 at
+//! 1e-3 to 2.2e-2 at 1e-5 (full rule: 4.8e-3 to 5.05e-2; 0.4–0.7 times the full
+//! rule's at every t̄ ≤ 1e-3, but growing as fast), Ē rises by 0.079 from 1e-3 to
+//! 1e-5 (full: 0.164) and the gap to level 4 at 3e-5 is 1.5e-2 (full: 5.6e-2). So E_strain does not
+//! tend to 0 and Ē is not bounded as t̄ → 0 on a fixed mesh; presumably the one-point
+//! rule still imposes more constraints than the space's isometries allow (and the
+//! composite rule keeps 10 points at an element with one extraordinary corner) —
+//! not measured. Thin solids at t̄ ≈ 1e-4
+//! are usable on level 3 with the reduced membrane (error comparable to level 4 with
+//! the full rule); t̄ ≲ 3e-5 still needs a finer mesh. The price is in iterations
+//! at small t̄: 441–548 Newton steps per warm-started solve at t̄ ≤ 1e-4 against
+//! 239–464 with the full rule (and 350 against 24 at 3e-3, though 123 against 366
+//! from the flat cap at 1e-2); why was not investigated.
 
 use super::Section;
 use crate::error::Result;
