@@ -523,6 +523,23 @@ fn solve_rejects_bad_inputs() {
             &["vbar", "(0, 1]"],
         );
     }
+    // Above 1: only a solid stretches; a fluid is refused once its vesicle is known.
+    fails_with(
+        &["solve", "--mesh", mesh, "--vbar", "1.05"],
+        &["vbar", "(0, 1] for a pure fluid"],
+    );
+    fails_with(
+        &[
+            "solve",
+            "--mesh",
+            mesh,
+            "--vbar",
+            "1.2",
+            "--solid-fraction",
+            "0.15",
+        ],
+        &["vbar", "(0, 1.1] with a solid"],
+    );
     fails_with(
         &[
             "solve",

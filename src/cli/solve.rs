@@ -594,7 +594,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     for &v in &inputs.vbar {
         // The vesicle (and whether it has a solid) is known only below: the widest range
         // here, the vesicle's own before the first solve.
-        check_reduced_volume("vbar", v, true)?;
+        check_reduced_volume("vbar", v, None)?;
     }
     let tolerance = check_open_range("tolerance", inputs.tolerance, 0.0, 1.0, "(0, 1)")?;
     let max_iterations = inputs.max_iterations;
@@ -619,6 +619,10 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     let t_total = Instant::now();
     let origin = origin(args, &inputs, start.as_ref())?;
     let vesicle = &origin.vesicle;
+    // Before any output is created: the range of this vesicle's v̄.
+    for &v in &inputs.vbar {
+        check_reduced_volume("vbar", v, Some(vesicle.solid.is_some()))?;
+    }
     let settings = args.newton(tolerance, max_iterations);
     let mut solver = NewtonSolver::new(vesicle, settings).map_err(|e| {
         // Only a malformed sparsity pattern fails here: a bug, but still not a panic.
@@ -658,9 +662,6 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         .copied()
         .filter(|v| origin.done.contains(v))
         .collect();
-    for &v in &todo {
-        check_reduced_volume("vbar", v, vesicle.solid.is_some())?;
-    }
     let mut solved: Vec<Solved> = Vec::new();
     for (i, &vbar) in todo.iter().enumerate() {
         let t = Instant::now();

@@ -165,7 +165,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     };
     let vbar0 = match (inputs.vbar.as_slice(), from_run) {
         // The widest range here; the vesicle's own once it is built (below).
-        ([v], _) => Some(check_reduced_volume("vbar", *v, true)?),
+        ([v], _) => Some(check_reduced_volume("vbar", *v, None)?),
         ([], true) => None,
         ([], false) => {
             return Err(Error::Missing {
@@ -189,7 +189,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     }
     let vbar_end = args
         .vbar_end
-        .map(|v| check_reduced_volume("vbar_end", v, true))
+        .map(|v| check_reduced_volume("vbar_end", v, None))
         .transpose()?;
     if vbar_end.is_none() && args.steps.is_none() {
         return Err(Error::Missing {
@@ -279,7 +279,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             .into())
         }
     };
-    let has_solid = vesicle.solid.is_some();
+    let has_solid = Some(vesicle.solid.is_some());
     check_reduced_volume("vbar", vbar0, has_solid)?;
     if let Some(end) = vbar_end {
         check_reduced_volume("vbar_end", end, has_solid)?;

@@ -56,25 +56,25 @@ pub const VBAR_MAX_SOLID: f64 = 1.1;
 
 /// Checks a target reduced volume: v̄ in (0, 1] for a pure fluid (its area is fixed,
 /// and no closed surface encloses more than the sphere of its area), in
-/// (0, [`VBAR_MAX_SOLID`]] with a solid (see there).
-pub fn check_reduced_volume(field: &'static str, vbar: f64, has_solid: bool) -> Result<f64> {
-    if has_solid {
-        check_open_range(
-            field,
-            vbar,
-            0.0,
-            VBAR_MAX_SOLID + 1e-12,
-            "(0, 1.1] with a solid",
-        )
-    } else {
-        check_open_range(
-            field,
-            vbar,
-            0.0,
-            1.0 + f64::EPSILON,
+/// (0, [`VBAR_MAX_SOLID`]] with a solid (see there); `has_solid` is `None` while the
+/// vesicle is not known yet (the widest range, with both named).
+pub fn check_reduced_volume(
+    field: &'static str,
+    vbar: f64,
+    has_solid: Option<bool>,
+) -> Result<f64> {
+    let (hi, allowed) = match has_solid {
+        Some(true) => (VBAR_MAX_SOLID, "(0, 1.1] with a solid"),
+        Some(false) => (
+            1.0,
             "(0, 1] for a pure fluid (above 1 only with a solid, whose area stretches)",
-        )
-    }
+        ),
+        None => (
+            VBAR_MAX_SOLID,
+            "(0, 1] for a pure fluid, (0, 1.1] with a solid",
+        ),
+    };
+    check_open_range(field, vbar, 0.0, hi * (1.0 + f64::EPSILON), allowed)
 }
 
 /// The flat-cap initial shape and solid domain for a solid fraction Φ on a control

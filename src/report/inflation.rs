@@ -104,6 +104,8 @@ pub const LAW_RANGE: (f64, f64) = (1e-3, GAMMA_C);
 /// picture of a stretched sheet whose hoop compression is relaxed by wrinkles does not
 /// apply to a fold.
 pub const FFT_RANGE: (f64, f64) = (1e-2, GAMMA_C);
+/// Halvings of a failing deflation step before the start is given up.
+const MARCH_HALVINGS: i32 = 4;
 /// Most inflation states of one case.
 const MAX_STATES: usize = 150;
 
@@ -237,6 +239,47 @@ impl<'a> Level<'a> {
             .solve(start, targets)
             .map_err(|f| format!("v̄ = {vbar}: {f}"))
     }
+    /// One step of a sweep from `from` to `vbar`: the minimizing solve, and if that
+    /// fails, a restart with `from`'s stabilization kept ([`NewtonSolver::restart`],
+    /// stationary). Measured: the level-3 composite Φ = 0.15, t̄ = 1e-3 deflated from
+    /// v̄ = 0.95 to 0.94 by the minimizer alone did not converge in 300 iterations
+    /// (relative residual 0.98); a fresh anchor at a thin solid's state starts with the
+    /// fluid's tangential force unbalanced (module doc of report::composite).
+    fn step(&mut self, from: &Equilibrium, vbar: f64) -> std::result::Result<Equilibrium, String> {
+        self.solve(from.state.clone(), vbar).or_else(|minimizing| {
+            let targets = Targets {
+                fluid_area: self.vesicle.fluid_area_target,
+                volume: self.vesicle.reduced.volume_at(vbar),
+            };
+            self.solver
+                .restart(from.state.clone(), &from.anchor, targets)
+                .map_err(|f| format!("{minimizing}; with the kept anchor: {f}"))
+        })
+    }
+    /// From `from` to `target` in steps of at most `max_step`, each halved on failure
+    /// down to `max_step`/2^[`MARCH_HALVINGS`] (a failed step costs two solves' budgets).
+    fn march(
+        &mut self,
+        from: Equilibrium,
+        from_vbar: f64,
+        target: f64,
+        max_step: f64,
+    ) -> std::result::Result<Equilibrium, String> {
+        let min_step = max_step / 2f64.powi(MARCH_HALVINGS);
+        let (mut eq, mut vbar, mut step) = (from, from_vbar, max_step);
+        while (target - vbar).abs() > 1e-12 {
+            let next = vbar + (target - vbar).clamp(-step, step);
+            match self.step(&eq, next) {
+                Ok(e) => {
+                    (eq, vbar) = (e, next);
+                    step = (2.0 * step).min(max_step);
+                }
+                Err(why) if step / 2.0 < min_step => return Err(why),
+                Err(_) => step /= 2.0,
+            }
+        }
+        Ok(eq)
+    }
 }
 
 /// Mean control-edge length of the solid's reference over W, and the rim's control
@@ -333,36 +376,61 @@ fn measured(vesicle: &Vesicle, eq: &Equilibrium, wall_s: f64) -> Result<Inflated
 /// inflation step ends the inflation with its reason in [`Inflation::stopped`].
 pub fn inflate(case: InflationCase, run_file: Option<&Path>) -> Result<Inflation> {
     let t0 = Instant::now();
-    let failed = |what: String| Error::Parameter {
-        field: "inflation start",
-        value: what,
-        allowed: "a converged flat-cap start (module doc of vesicle::report::inflation)",
-    };
     let mut vesicle = Vesicle::new(&icosphere(START_LEVEL)?, case.parameters())?;
-    let mut eq = {
+    let started = {
         let mut level = Level::new(&vesicle, START_LEVEL)?;
         let start = level.solver.start_at(&vesicle.mesh.vertices);
-        level.solve(start, START_VBAR).map_err(failed)?
+        level.solve(start, START_VBAR)
     };
+    let mut started =
+        started.map_err(|why| format!("flat-cap start on level {START_LEVEL}: {why}"));
     for l in START_LEVEL + 1..=case.level {
         let finer = vesicle.refined()?;
-        let start = State {
-            x: subdivide_points(&vesicle.mesh, &eq.state.x)?,
-            ..eq.state.clone()
+        let start = match &started {
+            Ok(eq) => Some(State {
+                x: subdivide_points(&vesicle.mesh, &eq.state.x)?,
+                ..eq.state.clone()
+            }),
+            Err(_) => None,
         };
         vesicle = finer;
-        eq = Level::new(&vesicle, l)?
-            .solve(start, START_VBAR)
-            .map_err(failed)?;
+        if let Some(start) = start {
+            started = Level::new(&vesicle, l)?
+                .solve(start, START_VBAR)
+                .map_err(|why| format!("refined start on level {l}: {why}"));
+        }
     }
     let mut level = Level::new(&vesicle, case.level.max(START_LEVEL))?;
-    let mut vbar = START_VBAR;
-    while vbar > DEFLATED_VBAR + 1e-12 {
-        vbar = (vbar - DEFLATION_STEP).max(DEFLATED_VBAR);
-        eq = level.solve(eq.state.clone(), vbar).map_err(failed)?;
-    }
-    let start_s = t0.elapsed().as_secs_f64();
+    let started = started.and_then(|eq| {
+        level
+            .march(eq, START_VBAR, DEFLATED_VBAR, DEFLATION_STEP)
+            .map_err(|why| format!("deflation to v̄ = {DEFLATED_VBAR}: {why}"))
+    });
     let (h_over_w, rim_vertices) = resolution(&vesicle);
+    let mut outcome = Inflation {
+        phi: case.phi,
+        tbar: case.tbar,
+        level: case.level,
+        vertices: vesicle.n_vertices(),
+        h_over_w,
+        rim_vertices,
+        states: Vec::new(),
+        stopped: None,
+        start_s: t0.elapsed().as_secs_f64(),
+        run_file: None,
+    };
+    let mut eq = match started {
+        Ok(eq) => eq,
+        Err(why) => {
+            eprintln!(
+                "inflation Φ = {}, t̄ = {}: no start: {why}",
+                case.phi, case.tbar
+            );
+            outcome.stopped = Some(why);
+            return Ok(outcome);
+        }
+    };
+    let mut vbar = DEFLATED_VBAR;
     let mut recorder = run_file
         .map(|p| Recorder::new(p, &vesicle, case.level, &eq.state))
         .transpose()?;
@@ -381,7 +449,7 @@ pub fn inflate(case: InflationCase, run_file: Option<&Path>) -> Result<Inflation
             break;
         }
         let t = Instant::now();
-        match level.solve(eq.state.clone(), target) {
+        match level.step(&eq, target) {
             Ok(next) => {
                 vbar = target;
                 eq = next;
@@ -425,18 +493,10 @@ pub fn inflate(case: InflationCase, run_file: Option<&Path>) -> Result<Inflation
     if let Some(r) = recorder {
         r.writer.finish()?;
     }
-    Ok(Inflation {
-        phi: case.phi,
-        tbar: case.tbar,
-        level: case.level,
-        vertices: vesicle.n_vertices(),
-        h_over_w,
-        rim_vertices,
-        states,
-        stopped,
-        start_s,
-        run_file: run_file.map(Path::to_path_buf),
-    })
+    outcome.states = states;
+    outcome.stopped = stopped;
+    outcome.run_file = run_file.map(Path::to_path_buf);
+    Ok(outcome)
 }
 
 /// The FFT comparison of one inflation: states with γ̃ in a range, the RMS and
@@ -585,11 +645,14 @@ fn law_figure(inflations: &[Inflation]) -> Figure {
     figure.series(Series::curve("FFT law 1 − (γ̃/0.4)^(1/5)", &law))
 }
 
+/// A quantity of a state, by name in a figure.
+type Quantity = fn(&InflatedState) -> f64;
+
 /// Ē, E_bend, E_strain (log scale) or ⟨|K|⟩R² against v̄ along one inflation.
 fn pattern_figure(inf: &Inflation, curvature: bool) -> Figure {
     let title = format!("inflation, {}", inf.label());
     let mut figure = Figure::new(900, 650).title(&title).x_label("v̄");
-    let pick: &[(&str, fn(&InflatedState) -> f64)] = if curvature {
+    let pick: &[(&str, Quantity)] = if curvature {
         &[("⟨|K|⟩R²", |s| s.mean_abs_k)]
     } else {
         &[
