@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{icosphere, Rng};
+use common::{displaced, icosphere, Rng};
 use nalgebra::{Rotation3, Vector3};
 use vesicle::energy::Order;
 use vesicle::geometry::SurfaceIntegrals;
@@ -22,11 +22,6 @@ fn composite(level: u32, phi: f64, tbar: f64) -> Vesicle {
         ..Parameters::default()
     };
     Vesicle::new(&icosphere(level), p).unwrap()
-}
-
-fn displaced(x: &[Vector3<f64>], amplitude: f64, seed: u64) -> Vec<Vector3<f64>> {
-    let mut rng = Rng(seed);
-    x.iter().map(|p| p + amplitude * rng.vector()).collect()
 }
 
 #[test]

@@ -7,7 +7,7 @@
 mod common;
 
 use common::dense::dense_eigenvalues;
-use common::{icosphere, Rng};
+use common::{displaced, icosphere};
 use faer::{Mat, Side};
 use nalgebra::{Matrix3, Vector3};
 use std::ops::Range;
@@ -29,11 +29,6 @@ fn composite(level: u32, tbar: f64, rule: MembraneQuadrature) -> Vesicle {
         ..Parameters::default()
     };
     Vesicle::new(&icosphere(level), p).unwrap()
-}
-
-fn displaced(x: &[Vector3<f64>], amplitude: f64, seed: u64) -> Vec<Vector3<f64>> {
-    let mut rng = Rng(seed);
-    x.iter().map(|p| p + amplitude * rng.vector()).collect()
 }
 
 #[test]

@@ -30,17 +30,29 @@ def analyse(run, k):
 def main():
     runs = sys.argv[1:] or sorted(glob.glob("validation/runs/inflation-*.h5"))
     best = {}
+    law_rows = []
     for run in runs:
         with h5py.File(run, "r", locking=False) as f:
             n = len(f["branch"]["vbar"])
             gt = f["branch"]["strain_tension"][:]
+        dev_wide, dev_fft = [], []
         for k in range(n):
             a = analyse(run, k)
             a["strain_tension"] = float(gt[k])
+            g = a["strain_tension"]
+            if 1e-3 <= g <= 0.4:
+                d = a["wrinkle_length_over_w"] - max(0.0, 1.0 - (g / 0.4) ** 0.2)
+                dev_wide.append(d)
+                if g >= 1e-2:
+                    dev_fft.append(d)
             c = a["class"]
             if c not in best or a["margin"] > best[c][2]["margin"]:
                 best[c] = (run, k, a)
         print(f"{run}: {n} states analysed", file=sys.stderr)
+        rms = lambda d: (sum(x * x for x in d) / len(d)) ** 0.5 if d else float("nan")
+        law_rows.append(f"| {run.split('/')[-1]} | {len(dev_wide)} | {rms(dev_wide):.3f} | "
+                        f"{len(dev_fft)} | {rms(dev_fft):.3f} | "
+                        f"{max((abs(x) for x in dev_fft), default=float('nan')):.3f} |")
     lines = [
         "# Gallery of the shape classes",
         "",
@@ -70,6 +82,16 @@ def main():
             f"{a['turning_angle']:.2f} | {a['wrinkle_length_over_w']:.3f} | "
             f"{'—' if m is None else f'{m:.1f}'} | {a['crumples']} | {peaks} | "
             f"![{c}](figures/gallery-{c}.png) |")
+    lines += [
+        "",
+        "## The wrinkle zone against the far-from-threshold law",
+        "",
+        "L/W of every state against 1 − (γ̃/0.4)^{1/5} (the same comparison as the "
+        "inflation section of `vesicle validate`, here from the stored runs).",
+        "",
+        "| run | states, 1e-3 ≤ γ̃ ≤ 0.4 | RMS(L/W − law) | states, 1e-2 ≤ γ̃ ≤ 0.4 | RMS | max \\|dev\\| |",
+        "|---|---|---|---|---|---|",
+    ] + law_rows
     open("validation/GALLERY.md", "w").write("\n".join(lines) + "\n")
 
 

@@ -36,7 +36,8 @@
 //! and ≈ 1e-3 at Φ = 0.03, and the solid's stretch carries v̄ above 1 (measured on
 //! level 4, Φ = 0.15, t̄ = 1e-3: γ̃ = 0.095 at v̄ = 1, 0.40 at v̄ = 1.016). So the
 //! step is [`PATTERN_STEP`] while γ̄ < [`TENSION_FLOOR`] (rolls and folds, where the
-//! shape and not the tension changes), and above it the step that raises log₁₀γ̃ by
+//! shape and not the tension changes; within 2·[`PATTERN_STEP`] of v̄ = 1 it halves
+//! the distance to 1, [`approach_step`]), and above it the step that raises log₁₀γ̃ by
 //! [`LOG_GAMMA_STEP`] at the rate of the last two states ([`next_step`]), clamped to
 //! [[`MIN_STEP`], [`PATTERN_STEP`]]. A failed solve halves the step and is retried
 //! from the last state; the inflation stops, with its reason, below [`MIN_STEP`].
@@ -84,6 +85,8 @@ pub const DEFLATION_STEP: f64 = 0.01;
 pub const PATTERN_STEP: f64 = 0.0025;
 /// Smallest step in v̄ before the inflation gives up.
 pub const MIN_STEP: f64 = 1e-6;
+/// The smallest step of [`approach_step`].
+pub const APPROACH_MIN_STEP: f64 = 2e-5;
 /// γ̄ above which the step follows log γ̃ (γ̃ ∝ γ̄ along one inflation). In bending
 /// units, so that it lies below the steep rise at every Φ: at Φ = 0.03 the whole
 /// inflated regime lies within 3e-3 of v̄ = 1, and a floor of γ̃ = 1e-4 (γ̄ = 3 there)
@@ -196,14 +199,27 @@ pub struct Inflation {
     pub run_file: Option<PathBuf>,
 }
 
+/// The step below the tension floor: [`PATTERN_STEP`], and within it of v̄ = 1 half the
+/// distance to 1 (down to [`APPROACH_MIN_STEP`]). Small solids have their whole
+/// inflated regime just below and above 1: measured (level 4, Φ = 0.03, t̄ = 1e-3),
+/// γ̃ went from −7.9e-5 at v̄ = 0.9975 to 0.074 at v̄ = 1 in one pattern step, and the
+/// wrinkle regime between was never sampled.
+pub fn approach_step(vbar: f64) -> f64 {
+    if vbar < 1.0 {
+        PATTERN_STEP.min((0.5 * (1.0 - vbar)).max(APPROACH_MIN_STEP))
+    } else {
+        APPROACH_MIN_STEP
+    }
+}
+
 /// The step rule of the module doc, from the last two states (v̄, γ̄).
 pub fn next_step(previous: Option<(f64, f64)>, last: (f64, f64)) -> f64 {
     let (v1, g1) = last;
     let Some((v0, g0)) = previous else {
-        return PATTERN_STEP;
+        return approach_step(last.0);
     };
     if g1 < TENSION_FLOOR || g1 <= g0 || v1 <= v0 {
-        return PATTERN_STEP;
+        return approach_step(v1);
     }
     // d ln γ/dv̄ at the last state from the secant of γ itself (not of ln γ, so that a
     // previous state of negative tension still counts; for a tension growing faster
@@ -456,8 +472,9 @@ pub fn inflate(case: InflationCase, run_file: Option<&Path>) -> Result<Inflation
                 let state = measured(&vesicle, &eq, t.elapsed().as_secs_f64())?;
                 // Progress of a long study, on standard error (one line per state).
                 eprintln!(
-                    "inflation Φ = {}: v̄ = {:.6}  γ̃ = {:.3e}  {}  L/W = {:.3}  ({} iterations, {:.1} s)",
+                    "inflation Φ = {}, t̄ = {:e}: v̄ = {:.6}  γ̃ = {:.3e}  {}  L/W = {:.3}  ({} iterations, {:.1} s)",
                     case.phi,
+                    case.tbar,
                     state.vbar,
                     state.strain_tension,
                     state.class.name(),
@@ -935,9 +952,19 @@ mod tests {
 
     #[test]
     fn the_step_raises_log_tension_by_the_set_amount_within_its_bounds() {
-        // No history, or below the floor: the pattern step.
+        // No history, or below the floor: the pattern step, halving the distance to
+        // v̄ = 1 near it.
         assert_eq!(next_step(None, (0.95, 100.0)), PATTERN_STEP);
         assert_eq!(next_step(Some((0.95, -3.0)), (0.951, 0.5)), PATTERN_STEP);
+        assert!((next_step(Some((0.997, -3.0)), (0.998, -2.0)) - 1e-3).abs() < 1e-15);
+        assert_eq!(
+            next_step(Some((0.99998, -3.0)), (0.99999, 0.5)),
+            APPROACH_MIN_STEP
+        );
+        assert_eq!(
+            next_step(Some((1.0, -3.0)), (1.001, 0.5)),
+            APPROACH_MIN_STEP
+        );
         // γ̄ from 100 to 1000 over 1e-3: d ln γ/dv̄ = 900, so a rise of ln 10/10 takes
         // 2.558e-4.
         let s = next_step(Some((0.99, 100.0)), (0.991, 1000.0));
@@ -953,6 +980,6 @@ mod tests {
         );
         // Steep: clamped below; falling tension: the pattern step.
         assert_eq!(next_step(Some((1.0, 10.0)), (1.0 + 1e-9, 1e4)), MIN_STEP);
-        assert_eq!(next_step(Some((1.0, 100.0)), (1.001, 50.0)), PATTERN_STEP);
+        assert_eq!(next_step(Some((0.98, 100.0)), (0.981, 50.0)), PATTERN_STEP);
     }
 }

@@ -6,6 +6,7 @@ pub mod dense;
 pub mod reference;
 pub mod states;
 
+use nalgebra::Vector3;
 use vesicle::mesh::TriMesh;
 use vesicle::subdivision::{LoopSurface, TriangleRule};
 
@@ -15,15 +16,15 @@ pub fn surface(mesh: &TriMesh) -> LoopSurface {
     LoopSurface::new(mesh, TriangleRule::default()).expect("valid mesh")
 }
 
+/// Every point moved by a random vector of length up to `amplitude`.
+pub fn displaced(x: &[Vector3<f64>], amplitude: f64, seed: u64) -> Vec<Vector3<f64>> {
+    let mut rng = Rng(seed);
+    x.iter().map(|p| p + amplitude * rng.vector()).collect()
+}
+
 /// Every vertex moved by a random vector of length up to `amplitude`.
 pub fn perturbed(mesh: &TriMesh, amplitude: f64, seed: u64) -> TriMesh {
-    let mut rng = Rng(seed);
-    mesh.with_vertices(
-        mesh.vertices
-            .iter()
-            .map(|x| x + amplitude * rng.vector())
-            .collect(),
-    )
+    mesh.with_vertices(displaced(&mesh.vertices, amplitude, seed))
 }
 
 /// The icosphere of the mesh module (vertices on the unit sphere).
