@@ -58,9 +58,9 @@
 //! is about n_rim/3 (the paper's mesh saturated at ⟨m⟩ ≈ 215√Φ with about 700√Φ rim
 //! vertices, a ratio of 3.3).
 
-use super::{embed_figure, Section};
+use super::{create_parent, embed_figure, Section};
 use crate::analysis::{analyze, ShapeClass};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::io::run_file::{RunHeader, RunMesh, RunWriter, StateRecord};
 use crate::mesh::icosphere;
 use crate::model::{Parameters, SurfaceSampler, Vesicle, VBAR_MAX_SOLID};
@@ -246,11 +246,14 @@ impl<'a> Level<'a> {
         })
     }
     /// A minimizing solve at `vbar` from `start` with a fresh anchor there.
-    fn solve(&mut self, start: State, vbar: f64) -> std::result::Result<Equilibrium, String> {
-        let targets = Targets {
+    fn targets(&self, vbar: f64) -> Targets {
+        Targets {
             fluid_area: self.vesicle.fluid_area_target,
             volume: self.vesicle.reduced.volume_at(vbar),
-        };
+        }
+    }
+    fn solve(&mut self, start: State, vbar: f64) -> std::result::Result<Equilibrium, String> {
+        let targets = self.targets(vbar);
         self.solver
             .solve(start, targets)
             .map_err(|f| format!("v̄ = {vbar}: {f}"))
@@ -263,10 +266,7 @@ impl<'a> Level<'a> {
     /// fluid's tangential force unbalanced (module doc of report::composite).
     fn step(&mut self, from: &Equilibrium, vbar: f64) -> std::result::Result<Equilibrium, String> {
         self.solve(from.state.clone(), vbar).or_else(|minimizing| {
-            let targets = Targets {
-                fluid_area: self.vesicle.fluid_area_target,
-                volume: self.vesicle.reduced.volume_at(vbar),
-            };
+            let targets = self.targets(vbar);
             self.solver
                 .restart(from.state.clone(), &from.anchor, targets)
                 .map_err(|f| format!("{minimizing}; with the kept anchor: {f}"))
@@ -345,12 +345,7 @@ impl Recorder {
         );
         let sampler = SurfaceSampler::new(vesicle)?;
         let mesh = RunMesh::new(&input, vesicle, &sampler);
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-                path: dir.display().to_string(),
-                source,
-            })?;
-        }
+        create_parent(path)?;
         Ok(Recorder {
             writer: RunWriter::create(path, &header, &mesh, start, true)?,
             sampler,

@@ -25,6 +25,17 @@ use std::time::Instant;
 pub use stiff::stiff_cases;
 pub use traces::fluid_traces;
 
+/// Creates the directory `path` is to be written in, if it is missing.
+pub(crate) fn create_parent(path: &std::path::Path) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| crate::error::Error::Io {
+            path: dir.display().to_string(),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
 /// Renders `figure` to `path` (its directory created if missing) and links it from
 /// the markdown as `figures/NAME` (RESULTS.md sits beside validation/figures/); a
 /// figure that cannot be drawn (e.g. no finite point) is said so in its place.
@@ -36,12 +47,7 @@ pub(crate) fn embed_figure(
 ) -> Result<()> {
     match figure.render() {
         Ok(_) => {
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|source| crate::error::Error::Io {
-                    path: dir.display().to_string(),
-                    source,
-                })?;
-            }
+            create_parent(path)?;
             figure.save(path)?;
             let name = path.file_name().map_or_else(
                 || path.display().to_string(),
