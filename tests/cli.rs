@@ -4,7 +4,9 @@
 
 mod common;
 
-use common::cli::{arg, fails_with, json, number, scratch, shipped, stderr, stdout, vesicle};
+use common::cli::{
+    arg, fails_with, icosphere_mesh, json, number, scratch, shipped, stderr, stdout, vesicle,
+};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -13,15 +15,7 @@ use std::path::PathBuf;
 #[test]
 fn icosphere_level_3_is_the_shipped_mesh() {
     let path = scratch("icosphere-3.off");
-    let summary = json(&[
-        "mesh",
-        "icosphere",
-        "--level",
-        "3",
-        "-o",
-        arg(&path),
-        "--json",
-    ]);
+    let summary = icosphere_mesh(3, None, &path);
     let written = std::fs::read(&path).unwrap();
     assert!(
         written == std::fs::read(shipped("icosphere-3.off")).unwrap(),
@@ -54,17 +48,7 @@ fn icosphere_refuses_to_overwrite_without_force() {
 #[test]
 fn icosphere_with_a_solid_fraction_reports_its_solid_faces() {
     let path = scratch("cap.off");
-    let summary = json(&[
-        "mesh",
-        "icosphere",
-        "--level",
-        "3",
-        "--solid-fraction",
-        "0.15",
-        "-o",
-        arg(&path),
-        "--json",
-    ]);
+    let summary = icosphere_mesh(3, Some("0.15"), &path);
     // Φ = 0.15 is cut as a cap of Φ' = Φ/(1 − Φ) (model::flat_cap_start), which
     // labels 235 faces at level 3 (meshes/README.md lists caps by Φ').
     assert_eq!(summary["solid_faces"], 235);
@@ -404,17 +388,7 @@ fn solid_parameters_need_a_solid_fraction() {
 #[test]
 fn a_solid_fraction_needs_a_unit_sphere_mesh() {
     let path = scratch("cap-twice.off");
-    json(&[
-        "mesh",
-        "icosphere",
-        "--level",
-        "3",
-        "--solid-fraction",
-        "0.15",
-        "-o",
-        arg(&path),
-        "--json",
-    ]);
+    icosphere_mesh(3, Some("0.15"), &path);
     // The flat-cap shape is no longer a unit sphere: a second cap is refused.
     fails_with(
         &["geometry", "--mesh", arg(&path), "--solid-fraction", "0.15"],

@@ -6,41 +6,14 @@
 mod common;
 
 use common::reference::{reference_area, reference_bending, reference_membrane, reference_volume};
+use common::restricted::Restricted;
 use common::{icosphere, Rng};
 use nalgebra::{SVector, Vector3};
 use num_dual::{hessian, Dual2SVec64, DualNum};
-use std::ops::Range;
-use vesicle::assembly::Integrand;
-use vesicle::energy::{DensityDerivs, Order};
-use vesicle::geometry::{Jet, JET_LEN};
+use vesicle::energy::Order;
+use vesicle::geometry::JET_LEN;
 use vesicle::model::check::symmetric_upper_matvec;
 use vesicle::model::{Parameters, Vesicle};
-
-/// One term restricted to a single element.
-struct Only<'a> {
-    element: usize,
-    inner: &'a dyn Integrand,
-}
-
-impl Integrand for Only<'_> {
-    fn covers(&self, e: usize) -> bool {
-        e == self.element && self.inner.covers(e)
-    }
-    fn slots(&self) -> Range<usize> {
-        self.inner.slots()
-    }
-    fn accumulate(
-        &self,
-        e: usize,
-        q: usize,
-        jet: &Jet,
-        order: Order,
-        scale: f64,
-        out: &mut DensityDerivs,
-    ) {
-        self.inner.accumulate(e, q, jet, order, scale, out)
-    }
-}
 
 /// Element energy through the basis with a generic density, for num-dual.
 fn element_energy<D: DualNum<Primitive = f64> + Copy, const N: usize>(
@@ -93,9 +66,10 @@ fn check_element<const N: usize>(v: &Vesicle, x: &[Vector3<f64>], e: usize) -> u
         };
         let (_, grad, hess) = hessian(|y| element_energy(v, e, &y, &reference), &xe);
 
-        let only = Only {
-            element: e,
+        let this_element = |k: usize| k == e;
+        let only = Restricted {
             inner: term.as_ref(),
+            keep: &this_element,
         };
         let mut ws = v.assembler.workspace(1, v.surface.n_elements());
         v.assembler

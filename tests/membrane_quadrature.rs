@@ -7,13 +7,12 @@
 mod common;
 
 use common::dense::dense_eigenvalues;
+use common::restricted::Restricted;
 use common::{displaced, icosphere};
 use faer::{Mat, Side};
 use nalgebra::{Matrix3, Vector3};
-use std::ops::Range;
 use vesicle::assembly::Integrand;
-use vesicle::energy::{DensityDerivs, Order};
-use vesicle::geometry::Jet;
+use vesicle::energy::Order;
 use vesicle::model::check::check_derivatives;
 use vesicle::model::{MembraneQuadrature, Parameters, Vesicle};
 use vesicle::report::stiff::{membrane_locking, LOCKING_TBARS, LOCKING_TOLERANCE};
@@ -125,35 +124,6 @@ fn constant_strain_has_the_same_energy_under_both_rules() {
     assert!((bf / br - 1.0).abs() > 1e-6, "full {bf} reduced {br}");
 }
 
-/// A term restricted to the solid elements.
-struct OnSolid<'a> {
-    inner: &'a dyn Integrand,
-    solid: &'a [bool],
-}
-
-impl Integrand for OnSolid<'_> {
-    fn covers(&self, e: usize) -> bool {
-        self.solid[e] && self.inner.covers(e)
-    }
-    fn slots(&self) -> Range<usize> {
-        self.inner.slots()
-    }
-    fn quadrature(&self) -> usize {
-        self.inner.quadrature()
-    }
-    fn accumulate(
-        &self,
-        e: usize,
-        q: usize,
-        jet: &Jet,
-        order: Order,
-        scale: f64,
-        out: &mut DensityDerivs,
-    ) {
-        self.inner.accumulate(e, q, jet, order, scale, out)
-    }
-}
-
 /// Eigenvalues of the Hessian of membrane + bending of the solid elements at the
 /// solid's flat, stress-free reference, restricted to the control points of solid
 /// elements (in-plane and out-of-plane components apart), each with the number
@@ -161,14 +131,15 @@ impl Integrand for OnSolid<'_> {
 fn flat_patch_zero_modes(v: &Vesicle) -> [usize; 2] {
     let solid = v.solid.as_ref().unwrap();
     let i = v.index;
+    let on_solid = |e: usize| solid.is_solid[e];
     let terms = [
-        OnSolid {
+        Restricted {
             inner: v.terms[i.strain.unwrap()].as_ref(),
-            solid: &solid.is_solid,
+            keep: &on_solid,
         },
-        OnSolid {
+        Restricted {
             inner: v.terms[i.bending].as_ref(),
-            solid: &solid.is_solid,
+            keep: &on_solid,
         },
     ];
     let terms: Vec<&dyn Integrand> = terms.iter().map(|t| t as &dyn Integrand).collect();

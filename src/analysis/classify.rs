@@ -10,7 +10,8 @@
 //!    and fine?          ⟨m⟩ ≥ WRINKLE_MIN_NUMBER (8)
 //!    and periodic?      ⟨q⟩ ≥ PERIODIC_CONCENTRATION (0.5)            → wrinkle
 //! 2. crumples?          count ≥ 1 (|K|W² > CRUMPLE_K = 5 on r = 0.9W,
-//!                       runs narrower than π)                          → crumple
+//!                       runs narrower than π)
+//!    and low strain?    E_strain/E < STRETCHED_STRAIN_FRACTION (1/2)   → crumple
 //! 3. axisymmetric?      max_r t(r) < AXISYMMETRY_SLOPE (0.02)
 //!    and no rim peak?   rim peaks = 0 (PEAK_RATIO = 2)                 → cap
 //! 4. stretched?         E_strain/E ≥ STRETCHED_STRAIN_FRACTION (1/2)
@@ -36,7 +37,14 @@
 //!   where E_strain overtakes E_bend the solid is stretched and cannot be a roll or a
 //!   fold, whatever its rim. The paper's own tree sends stretched, non-developable
 //!   states to "wrinkle" when the rim carries waves (its boundary peak count) and to
-//!   "cap" otherwise; test 4 does the same. Added after the level-4 inflations of
+//!   "cap" otherwise; test 4 does the same. Its crumple is "sharp, localized
+//!   deformation but low global strain", hence the strain condition of test 2 (the
+//!   same fraction). Added after the level-4 inflation at Φ = 0.15, t̄ = 1e-3
+//!   (session 6): without it the fading wrinkles at γ̃ = 0.10–0.25, with
+//!   E_strain/E = 0.94–0.99, L/W shrinking from 0.25 to 0.04 along the law and
+//!   ⟨q⟩ < 0.5, were called crumples, after wrinkles and before the cap, where the
+//!   paper has only wrinkles; the crumples its test 2 finds there are the strong,
+//!   alternating K of the rim wrinkles. Added after the level-4 inflations of
 //!   vesicle::report::inflation (Φ = 0.08, t̄ = 1e-3), whose fading wrinkles at
 //!   γ̃ = 0.13–0.19 (E_strain/E = 0.83–0.90, ⟨m⟩ = 10, ⟨q⟩ = 0.35–0.48 below the
 //!   periodicity threshold: the icosphere's five-fold pole puts power into m = 5, 15)
@@ -196,7 +204,15 @@ pub fn classify(
             passed: crumpled,
             margin: (crumples.max_k / CRUMPLE_K - 1.0).abs(),
         });
-        if crumpled {
+        if crumpled
+            && decide(
+                &mut path,
+                "low global strain: E_strain/E",
+                strain_fraction,
+                STRETCHED_STRAIN_FRACTION,
+                true,
+            )
+        {
             break 'tree ShapeClass::Crumple;
         }
         let strongest = rim
@@ -354,6 +370,13 @@ mod tests {
         assert_eq!(c.class, ShapeClass::Wrinkle);
         // The closest call is the slope, 0.06 against 0.05 (q: 0.3, E_strain/E: 0.7).
         assert!((c.margin - 0.2).abs() < 1e-12, "{}", c.margin);
+        // Sharp K on the ring is a crumple only at low strain; stretched, the rim
+        // decides between wrinkle and cap.
+        let f = features(0.2, Some(5.0), Some(0.9), 0.1, 20.0, &[4.0, 3.0, 5.0]);
+        assert_eq!(classify(&f.0, &f.1, &f.2, 0.4).class, ShapeClass::Crumple);
+        assert_eq!(classify(&f.0, &f.1, &f.2, 0.9).class, ShapeClass::Wrinkle);
+        let f = features(0.2, Some(5.0), Some(0.9), 0.1, 20.0, &[]);
+        assert_eq!(classify(&f.0, &f.1, &f.2, 0.9).class, ShapeClass::Cap);
         let f = features(0.01, None, None, 0.05, 1.0, &[4.0, 3.0]);
         assert_eq!(classify(&f.0, &f.1, &f.2, 0.85).class, ShapeClass::Cap);
         assert_eq!(classify(&f.0, &f.1, &f.2, 0.2).class, ShapeClass::EdgeFold);

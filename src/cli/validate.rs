@@ -69,6 +69,35 @@ struct Study {
 /// The environment variable with the icosphere levels of the convergence study.
 const CONVERGENCE_LEVELS: &str = "VESICLE_CONVERGENCE_LEVELS";
 const INFLATION_LEVEL: &str = "VESICLE_INFLATION_LEVEL";
+const INFLATION_TBARS: &str = "VESICLE_INFLATION_TBARS";
+
+/// The thicknesses of the inflation's wrinkle-number series (Φ = 0.15): 1e-2, 3e-3
+/// and 1e-3 unless the environment variable names others (comma-separated, each in
+/// [1e-5, 0.1]). 3e-4 is left out by default: on level 4 its crumpled states took
+/// 60-244 Newton iterations each above γ̃ = 7e-4 (the session-5 run), hours on 2
+/// cores, and level 4 already reaches its net's wrinkle-number limit at 1e-3.
+fn inflation_tbars(value: Option<String>) -> Result<Vec<f64>> {
+    let Some(value) = value else {
+        return Ok(vec![1e-2, 3e-3, 1e-3]);
+    };
+    let tbars = value
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|t| (1e-5..=0.1).contains(t))
+        })
+        .collect::<Option<Vec<f64>>>();
+    match tbars {
+        Some(t) if !t.is_empty() => Ok(t),
+        _ => Err(Error::Parameter {
+            field: INFLATION_TBARS,
+            value,
+            allowed: "comma-separated thicknesses t̄ in [1e-5, 0.1] (e.g. 1e-2,3e-3,1e-3,3e-4)",
+        }),
+    }
+}
 
 /// The inflation study's icosphere level: 4 unless the environment variable names
 /// another in 3..=6 (level 5 takes about 7 times as long as 4).
@@ -113,13 +142,17 @@ fn convergence_levels(value: Option<String>) -> Result<Vec<u32>> {
 
 pub fn run(args: &ValidateArgs) -> Result<Report> {
     let path = &args.output;
-    let previous = match args.update {
-        true => Some(std::fs::read_to_string(path).map_err(|source| Error::Io {
+    // --update reads the file again when it writes: two runs updating different
+    // sections (e.g. a long inflation beside the convergence study) then both land.
+    let read_previous = || {
+        std::fs::read_to_string(path).map_err(|source| Error::Io {
             path: shown(path),
             source,
-        })?),
-        false => None,
+        })
     };
+    if args.update {
+        read_previous()?;
+    }
     if !args.force && !args.update && path.exists() {
         return Err(Error::WouldOverwrite { path: shown(path) });
     }
@@ -138,6 +171,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         .unwrap_or(std::path::Path::new(""))
         .join("figures/convergence-error-vs-time.png");
     let inflation_level = inflation_level(std::env::var(INFLATION_LEVEL).ok())?;
+    let inflation_tbars = inflation_tbars(std::env::var(INFLATION_TBARS).ok())?;
     let results_dir = path
         .parent()
         .unwrap_or(std::path::Path::new(""))
@@ -208,14 +242,14 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
                 report::inflation_study(
                     &[0.03, 0.08, 0.15],
                     1e-3,
-                    &[1e-2, 3e-3, 1e-3, 3e-4],
+                    &inflation_tbars,
                     inflation_level,
                     &results_dir.join("runs"),
                     &results_dir.join("figures"),
                 )
             }),
             title: "Inflation at t̄ = 1e-3: the far-from-threshold wrinkle law and the pattern sequence",
-            what: "Φ = 0.03, 0.08, 0.15, β = 1, ν = 1/3, t̄ = 1e-3 (γ̃ = t̄²γ̄/(βΦ)). Each vesicle starts from the flat cap on icosphere level 3 at v̄ = 0.95, is Loop-refined to the study's level (4; VESICLE_INFLATION_LEVEL=5 for level 5), deflated to v̄ = 0.9 and then inflated by minimizing solves, each warm-started at the previous state, with v̄ steps of at most 0.0025 chosen above γ̃ = 1e-4 to raise log₁₀γ̃ by 0.1, until γ̃ ≥ 0.6 (v̄ passes 1: the solid stretches). Every state is analysed as `vesicle analyze` does and written to validation/runs/inflation-Φ-t̄-levelL.h5 (not committed). The measured L/W (slope threshold 0.05 of vesicle::analysis::deflection, fixed before this comparison) against the FFT law L/W = 1 − (γ̃/0.4)^{1/5}, which has no free parameter; the resolution of L/W is h/W, the mean control-edge length of the solid over its radius. The wrinkle number: the same inflation at Φ = 0.15 for t̄ = 1e-2, 3e-3, 1e-3 and 3e-4. The labelled gallery of the classes is drawn from these runs by `python3 validation/gallery.py` (validation/GALLERY.md). Method and measurements: module doc of vesicle::report::inflation.",
+            what: "Φ = 0.03, 0.08, 0.15, β = 1, ν = 1/3, t̄ = 1e-3 (γ̃ = t̄²γ̄/(βΦ)). Each vesicle starts from the flat cap on icosphere level 3 at v̄ = 0.95, is Loop-refined to the study's level (4; VESICLE_INFLATION_LEVEL=5 for level 5), deflated to v̄ = 0.9 and then inflated by minimizing solves, each warm-started at the previous state, with v̄ steps of 0.0025 (halving the distance to v̄ = 1 within it) while γ̄ < 1 and above that chosen to raise log₁₀γ̃ by 0.1, until γ̃ ≥ 0.6 (v̄ passes 1: the solid stretches). Every state is analysed as `vesicle analyze` does and written to validation/runs/inflation-Φ-t̄-levelL.h5 (not committed). The measured L/W (slope threshold 0.05 of vesicle::analysis::deflection, fixed before this comparison) against the FFT law L/W = 1 − (γ̃/0.4)^{1/5}, which has no free parameter; the resolution of L/W is h/W, the mean control-edge length of the solid over its radius. The wrinkle number: the same inflation at Φ = 0.15 for t̄ = 1e-2, 3e-3 and 1e-3 (VESICLE_INFLATION_TBARS=1e-2,3e-3,1e-3,3e-4 adds 3e-4, hours on level 4). The labelled gallery of the classes is drawn from these runs by `python3 validation/gallery.py` (validation/GALLERY.md). Method and measurements: module doc of vesicle::report::inflation.",
         },
     ];
     for name in &args.only {
@@ -265,7 +299,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
     )
     .ok();
     writeln!(md, "Assembly speed is benchmarked separately: `cargo bench --bench assembly`, results in validation/ASSEMBLY.md.\n").ok();
-    writeln!(md, "Longer studies have their own pages, each with the command that made it: validation/TRACES.md (fluid branches traced at level 4, `--only fluid-traces`), validation/CONVERGENCE.md (error against run time, `--only convergence`), validation/THIN.md (the thin solid t̄ = 1e-3 on levels 4-5: branches, stability changes, the edge-fold/polygonal-fold crossing; `bash validation/traces.sh thin`).\n").ok();
+    writeln!(md, "A study regenerated alone says so under its heading, with its command. Longer studies outside this suite have their own pages: validation/THIN.md (the thin solid t̄ = 1e-3 on levels 4-5: branches, stability changes, the edge-fold/polygonal-fold crossing; `bash validation/traces.sh thin`) and validation/GALLERY.md (the labelled classes, `python3 validation/gallery.py`); validation/TRACES.md and validation/CONVERGENCE.md are earlier single-study runs of `--only fluid-traces` and `--only convergence`.\n").ok();
     let section_of = |s: &Study, regenerated: bool| {
         let mark = if regenerated {
             format!(
@@ -287,11 +321,11 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
             s.section.wall_s
         )
     };
-    let md = match &previous {
-        Some(doc) => studies.iter().fold(doc.clone(), |doc, s| {
+    let md = match args.update {
+        true => studies.iter().fold(read_previous()?, |doc, s| {
             replace_section(&doc, s.title, &section_of(s, true))
         }),
-        None => {
+        false => {
             let body: String = studies.iter().map(|s| section_of(s, false)).collect();
             md + &body
         }
@@ -342,7 +376,7 @@ fn replace_section(doc: &str, title: &str, section: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::{convergence_levels, replace_section};
+    use super::{convergence_levels, inflation_tbars, replace_section};
 
     #[test]
     fn a_section_is_replaced_in_place_or_appended() {
@@ -380,6 +414,19 @@ mod tests {
                 .unwrap_err()
                 .to_string();
             assert!(err.contains("VESICLE_CONVERGENCE_LEVELS"), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn inflation_thicknesses_default_and_refusals() {
+        assert_eq!(inflation_tbars(None).unwrap(), vec![1e-2, 3e-3, 1e-3]);
+        assert_eq!(
+            inflation_tbars(Some("1e-2, 3e-4".into())).unwrap(),
+            vec![1e-2, 3e-4]
+        );
+        for bad in ["", "1e-2,,3e-4", "0", "1e-6", "0.2", "NaN", "x"] {
+            let err = inflation_tbars(Some(bad.into())).unwrap_err().to_string();
+            assert!(err.contains("VESICLE_INFLATION_TBARS"), "{bad}: {err}");
         }
     }
 }

@@ -41,8 +41,17 @@
 //! (bound 1.5, the order the brief asked for; γ̄ and P̄ showed 4.0 and 3.9). Against
 //! the reference the fluid errors decrease only with order 0.3-0.4 from level 4 to 5:
 //! the levels converge (self-consistently) to values 6e-6 (Ē) and 2e-5 (γ̄, P̄) off
-//! the reference, a floor not explained here (candidates: the fluid's tangential
-//! stabilization, the quadrature, the reference). The composite, each level from its
+//! the reference. That floor is the fluid's tangential stabilization, measured in
+//! validation/AXISYMMETRIC_CHECK.md (`python3 validation/axisymmetric_check.py` and
+//! the `vesicle solve` runs listed there): an independent shape-equation solution
+//! agrees with the reference to 1e-13; the quadrature degree moves Ē by < 1e-6 and
+//! moving the valence-5 vertices off the axis does not remove the floor; but on one
+//! level the returned state depends on the start and on its anchors by more than the
+//! floor (level 4: +9.1e-6 as solved, +1.9e-6 after re-anchoring 29 times, +1.4e-6
+//! from a relaxed level 3 subdivided), and the scale identity 2γ̄ = P̄v̄, exact at a
+//! discrete equilibrium, is off by 1e-6 to 3e-5. The fluid's errors and orders are
+//! therefore upper bounds of the discretization error; the table prints the scale
+//! identity per level as the bias indicator. The composite, each level from its
 //! own flat cap, failed: levels 3 and 4 escaped the saddle to the stable roll
 //! (Ē = 1.111586, 1.110218), but at level 5 the minimizer stayed on the axisymmetric
 //! saddle (n_neg = 2, no escape, class "cap", Ē = 1.120617, 344 iterations, 1717 s),
@@ -322,6 +331,28 @@ fn case_markdown(md: &mut String, case: &Case) {
         md.push_str(&row);
     }
     writeln!(md).ok();
+    if case.reference.is_some() {
+        scale_identity_markdown(md, case);
+    }
+}
+
+/// The fluid's scale identity per level: E, A and V of the discrete fluid are
+/// homogeneous of degree 0, 2 and 3 under X → sX (quadrature included), so at an
+/// equilibrium of E + γA − PV, 2γ̄ = P̄v̄ exactly; what is left measures the tangential
+/// stabilization's pull towards its anchor (validation/AXISYMMETRIC_CHECK.md), not the
+/// discretization error.
+fn scale_identity_markdown(md: &mut String, case: &Case) {
+    let cells: Vec<String> = case
+        .levels
+        .iter()
+        .filter_map(|l| l.outcome.as_ref().ok())
+        .map(|m| {
+            let [_, gamma, pressure] = m.values;
+            let residual = (2.0 * gamma - pressure * PROLATE_VBAR) / (2.0 * gamma).abs();
+            format!("level {} {residual:+.1e}", m.level)
+        })
+        .collect();
+    writeln!(md, "Scale identity (2γ̄ − P̄v̄)/|2γ̄|, exactly 0 at a discrete equilibrium of a fluid: {}. It is the stabilization's bias: the fluid levels stop where the tangential stabilization (module doc of vesicle::solve::newton) holds them near their anchors, so their differences mix discretization error with anchor bias of the same size (validation/AXISYMMETRIC_CHECK.md).\n", cells.join(", ")).ok();
 }
 
 /// The converged values and orders of each quantity of a case.

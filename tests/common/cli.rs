@@ -73,17 +73,21 @@ pub fn shipped(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// Writes the level-`level` icosphere to `path` with `vesicle mesh icosphere`, with a
+/// solid cap of `solid_fraction` if given; returns its JSON summary.
+pub fn icosphere_mesh(level: u32, solid_fraction: Option<&str>, path: &Path) -> Value {
+    let level = level.to_string();
+    let mut args = vec!["mesh", "icosphere", "--level", &level];
+    if let Some(phi) = solid_fraction {
+        args.extend(["--solid-fraction", phi]);
+    }
+    args.extend(["-o", arg(path), "--json"]);
+    json(&args)
+}
+
 /// Writes the level-`level` icosphere to `path` with `vesicle mesh icosphere`.
 pub fn write_icosphere(level: u32, path: &Path) {
-    json(&[
-        "mesh",
-        "icosphere",
-        "--level",
-        &level.to_string(),
-        "-o",
-        arg(path),
-        "--json",
-    ]);
+    icosphere_mesh(level, None, path);
 }
 
 /// Runs `vesicle solve ARGS -o scratch(name)`, which must succeed; returns the run.

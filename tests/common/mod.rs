@@ -4,6 +4,7 @@
 pub mod cli;
 pub mod dense;
 pub mod reference;
+pub mod restricted;
 pub mod states;
 
 use nalgebra::Vector3;
