@@ -1,6 +1,9 @@
 //! Records the git commit the binary is built from (`VESICLE_GIT_COMMIT`, written into
-//! every run file), or "unknown" outside a git checkout (e.g. a crates.io tarball).
-//! Reruns when HEAD or the branch it points to moves, so the value is never stale.
+//! every run file and validation page), or "unknown" outside a git checkout (e.g. a
+//! crates.io tarball), with "-dirty" when the sources differ from that commit (a
+//! result made by such a binary cannot be reproduced from the commit alone).
+//! Reruns when HEAD or the branch it points to moves or a source changes, so the
+//! value is never stale.
 
 use std::process::Command;
 
@@ -11,7 +14,23 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    let commit = git(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    let sources = ["src", "build.rs", "Cargo.toml", "Cargo.lock"];
+    let commit = match git(&["rev-parse", "HEAD"]) {
+        Some(head) => {
+            let mut diff = vec!["diff", "--quiet", "HEAD", "--"];
+            diff.extend(sources);
+            let clean = Command::new("git")
+                .args(&diff)
+                .status()
+                .is_ok_and(|s| s.success());
+            if clean {
+                head
+            } else {
+                format!("{head}-dirty")
+            }
+        }
+        None => "unknown".into(),
+    };
     println!("cargo:rustc-env=VESICLE_GIT_COMMIT={commit}");
     // HEAD lives in the (worktree's) git dir, branch refs in the common dir. Only
     // existing files are watched: cargo reruns on every build for a missing one.
@@ -28,5 +47,7 @@ fn main() {
     for path in watched.iter().filter(|p| std::path::Path::new(p).exists()) {
         println!("cargo:rerun-if-changed={path}");
     }
-    println!("cargo:rerun-if-changed=build.rs");
+    for source in sources {
+        println!("cargo:rerun-if-changed={source}");
+    }
 }

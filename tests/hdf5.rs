@@ -134,11 +134,13 @@ fn run_file_round_trip_is_bitwise() {
     assert_eq!(run.n_states(), 3);
     assert_eq!(run.header(), &header);
     assert_eq!(run.header().mesh_level, Some(3));
-    assert_eq!(
-        run.header().git_commit.len(),
-        40,
-        "{}",
-        run.header().git_commit
+    // The full hash of the build's HEAD, marked "-dirty" by build.rs when the sources
+    // differ from it.
+    let commit = &run.header().git_commit;
+    let hash = commit.strip_suffix("-dirty").unwrap_or(commit);
+    assert!(
+        hash.len() == 40 && hash.bytes().all(|b| b.is_ascii_hexdigit()),
+        "{commit}"
     );
     assert_eq!(run.mesh().unwrap(), mesh);
     assert_eq!(run.start().unwrap(), start);

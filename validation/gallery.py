@@ -9,15 +9,18 @@ coloured by the Gaussian curvature K, which shows folds, crumples and wrinkles) 
 with its measured features. A class that no state reached is listed as missing.
 
     python3 validation/gallery.py [RUN.h5 ...]   # default: validation/runs/inflation-*.h5
+
+The binary is target/release/vesicle unless VESICLE_BIN names another.
 """
 import glob
 import json
+import os
 import subprocess
 import sys
 
 import h5py
 
-V = "target/release/vesicle"
+V = os.environ.get("VESICLE_BIN", "target/release/vesicle")
 CLASSES = ["roll", "edge-fold", "polygonal-fold", "crumple", "wrinkle", "cap"]
 
 
