@@ -304,6 +304,46 @@ pub fn glyph(c: char) -> &'static Glyph {
     font.get(&c).unwrap_or_else(|| &font[&MISSING])
 }
 
+/// The combining accents our labels use (v̄, t̄, Ē, γ̃): a macron (U+0304) and a tilde
+/// (U+0303), drawn over the glyph before them without advancing the pen. Their ink
+/// sits in the top rows of the cell; [`layout`] places it one row above the ink of
+/// the accented glyph.
+fn accent(c: char) -> Option<&'static Glyph> {
+    static MACRON: Glyph = Glyph {
+        rows: [0b11111, 0, 0, 0, 0, 0, 0, 0, 0],
+        first_column: 0,
+        advance: 0,
+    };
+    static TILDE: Glyph = Glyph {
+        rows: [0b01101, 0b10110, 0, 0, 0, 0, 0, 0, 0],
+        first_column: 0,
+        advance: 0,
+    };
+    match c {
+        '\u{304}' => Some(&MACRON),
+        '\u{303}' => Some(&TILDE),
+        _ => None,
+    }
+}
+
+/// `mark` placed over `base` (module doc of [`accent`]).
+fn accented(base: &PlacedGlyph, mark: &'static Glyph) -> PlacedGlyph {
+    let s = base.scale as i32;
+    let base_top = (0..GLYPH_HEIGHT)
+        .find(|&r| base.glyph.rows[r] != 0)
+        .unwrap_or(0) as i32;
+    let mark_rows = mark.rows.iter().take_while(|&&r| r != 0).count() as i32;
+    let ink_columns = base.glyph.advance().saturating_sub(1) as i32;
+    let centre = base.glyph.first_column() as i32 * 2 + ink_columns - 1;
+    PlacedGlyph {
+        glyph: mark,
+        // Centres in half columns: the base's ink centre over the mark's (column 2).
+        x: base.x + (centre - 4) * s / 2,
+        y: base.y + (base_top - 1 - mark_rows) * s,
+        scale: base.scale,
+    }
+}
+
 /// The integer scale of superscripts and subscripts set in text of scale `scale`.
 pub fn script_scale(scale: u32) -> u32 {
     ((2 * scale + 1) / 3).max(1)
@@ -365,6 +405,14 @@ pub fn layout(text: &str, scale: u32) -> TextLayout {
             }
         };
         for &c in run {
+            if let Some(mark) = accent(c) {
+                if let Some(base) = out.glyphs.last() {
+                    let placed = accented(base, mark);
+                    out.top = out.top.min(placed.y);
+                    out.glyphs.push(placed);
+                }
+                continue;
+            }
             let g = glyph(c);
             let cell_top = baseline - (CAP_HEIGHT as u32 * s) as i32;
             out.glyphs.push(PlacedGlyph {
@@ -435,6 +483,35 @@ mod tests {
         let l = layout("10", 2);
         assert_eq!(l.width, 2 * (6 + 5));
         assert_eq!(l.top, -14);
+    }
+
+    #[test]
+    fn combining_accents_sit_over_their_letter_without_advancing() {
+        for (text, base) in [("v\u{304}", "v"), ("E\u{304}", "E"), ("γ\u{303}", "γ")] {
+            let plain = layout(base, 2);
+            let l = layout(text, 2);
+            assert_eq!(l.width, plain.width, "{text}");
+            assert_eq!(l.glyphs.len(), 2, "{text}");
+            let (letter, mark) = (&l.glyphs[0], &l.glyphs[1]);
+            assert!(mark.glyph.has_ink() && !std::ptr::eq(mark.glyph, glyph(MISSING)));
+            // The mark's lowest ink row lies above the letter's highest.
+            let top_ink = |p: &PlacedGlyph| {
+                p.y + (0..GLYPH_HEIGHT).find(|&r| p.glyph.rows[r] != 0).unwrap() as i32 * 2
+            };
+            let mark_bottom =
+                mark.y + 2 * (mark.glyph.rows.iter().take_while(|&&r| r != 0).count() as i32);
+            assert!(mark_bottom < top_ink(letter), "{text}");
+            assert!(l.top <= mark.y, "{text}");
+            // Centred over the letter to within a font pixel.
+            let centre =
+                |x: i32, first: usize, ink: usize| 2 * x + (2 * first + ink - 1) as i32 * 2;
+            let letter_ink = letter.glyph.advance() - 1;
+            let a = centre(letter.x, letter.glyph.first_column(), letter_ink);
+            let b = centre(mark.x, 0, GLYPH_WIDTH);
+            assert!((a - b).abs() <= 2 * 2, "{text}: {a} vs {b}");
+        }
+        // An accent with nothing before it is dropped, never a box.
+        assert!(layout("\u{304}", 1).glyphs.is_empty());
     }
 
     #[test]
