@@ -169,8 +169,33 @@ impl<'a> Sweep<'a> {
                     previous = row;
                 }
                 Ok(_) => step *= 0.5,
+                // The last resort, where the stationary restart fails even at the
+                // smallest step (measured at level 3, Φ = 0.15: t̄ = 0.1 at v̄ = 0.915
+                // and t̄ = 1e-3 at 0.938, likely a fold of the branch followed): a
+                // minimizing solve with a fresh anchor at the previous state, which
+                // goes on to the stable state as the inflation study does (a plain
+                // minimizing CLI sweep passes that range at t̄ = 0.1 in 37-47
+                // iterations per state). Only there, so that every march that
+                // succeeded before follows the same states.
                 Err(why) if step <= MIN_STEP => {
-                    return Err(format!("at v̄ = {v} (step {step:.0e}): {why}"))
+                    self.solver.settings.mode = Mode::Minimize;
+                    let fresh = self.solve_from(previous.eq.state.clone(), v);
+                    self.solver.settings.mode = Mode::Stationary;
+                    match fresh {
+                        Ok(row) => {
+                            let mut row = row;
+                            row.wall_s = t.elapsed().as_secs_f64();
+                            if v == target || until(self, &row) {
+                                return Ok((previous, row));
+                            }
+                            previous = row;
+                        }
+                        Err(fresh) => {
+                            return Err(format!(
+                                "at v̄ = {v} (step {step:.0e}): {why}; minimizing from a fresh anchor: {fresh}"
+                            ))
+                        }
+                    }
                 }
                 Err(_) => step *= 0.5,
             }
