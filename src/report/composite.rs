@@ -156,19 +156,13 @@ impl<'a> Sweep<'a> {
             } else {
                 previous.vbar + step * remaining.signum()
             };
-            match self.solve(Some(&previous.eq), v) {
+            let accepted = match self.solve(Some(&previous.eq), v) {
                 Ok(row) if row.eq.iterations() <= SLOW_SOLVE || step <= MIN_STEP => {
                     if row.eq.iterations() < SLOW_SOLVE / 4 {
                         step = (1.5 * step).min(SWEEP_STEP);
                     }
-                    let mut row = row;
-                    row.wall_s = t.elapsed().as_secs_f64();
-                    if v == target || until(self, &row) {
-                        return Ok((previous, row));
-                    }
-                    previous = row;
+                    Some(row)
                 }
-                Ok(_) => step *= 0.5,
                 // The last resort, where the stationary restart fails even at the
                 // smallest step (measured at level 3, Φ = 0.15: t̄ = 0.1 at v̄ = 0.915
                 // and t̄ = 1e-3 at 0.938, likely a fold of the branch followed): a
@@ -182,14 +176,7 @@ impl<'a> Sweep<'a> {
                     let fresh = self.solve_from(previous.eq.state.clone(), v);
                     self.solver.settings.mode = Mode::Stationary;
                     match fresh {
-                        Ok(row) => {
-                            let mut row = row;
-                            row.wall_s = t.elapsed().as_secs_f64();
-                            if v == target || until(self, &row) {
-                                return Ok((previous, row));
-                            }
-                            previous = row;
-                        }
+                        Ok(row) => Some(row),
                         Err(fresh) => {
                             return Err(format!(
                                 "at v̄ = {v} (step {step:.0e}): {why}; minimizing from a fresh anchor: {fresh}"
@@ -197,7 +184,17 @@ impl<'a> Sweep<'a> {
                         }
                     }
                 }
-                Err(_) => step *= 0.5,
+                Ok(_) | Err(_) => {
+                    step *= 0.5;
+                    None
+                }
+            };
+            if let Some(mut row) = accepted {
+                row.wall_s = t.elapsed().as_secs_f64();
+                if v == target || until(self, &row) {
+                    return Ok((previous, row));
+                }
+                previous = row;
             }
         }
     }
