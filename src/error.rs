@@ -1,13 +1,17 @@
-//! The crate's error type: every failure a user can cause names what is wrong.
+//! The crate-wide error: every layer's own error converts into it, and every failure
+//! a user can cause names what is wrong. It sits above every other module of the
+//! library (no module below imports it).
 
+use crate::analysis::crossing::CrossingError;
 use crate::analysis::AnalysisError;
-use crate::continuation::crossing::CrossingError;
-use crate::continuation::ContinuationError;
+use crate::checks::OutOfRange;
 use crate::geometry::GeometryError;
 use crate::io::run_file::RunFileError;
 use crate::mesh::{IcosphereError, MeshError, MeshIoError, SolidError};
+use crate::model::ModelError;
+use crate::numerics::continuation::ContinuationError;
+use crate::numerics::linear::FactorError;
 use crate::render::RenderError;
-use crate::solve::FactorError;
 use crate::stability::StabilityError;
 use crate::subdivision::patch::PatchError;
 use crate::subdivision::quadrature::UnknownDegree;
@@ -53,6 +57,10 @@ pub enum Error {
     Analysis(#[from] AnalysisError),
     #[error("Newton-KKT: {0}")]
     Newton(#[from] crate::solve::newton::SolveError),
+    #[error("Newton-KKT: {0}")]
+    Solve(#[from] crate::solve::newton::Failure),
+    #[error(transparent)]
+    Model(#[from] ModelError),
     #[error("{field} = {value} is outside the allowed range {allowed}")]
     Parameter {
         field: &'static str,
@@ -95,21 +103,14 @@ pub enum Error {
 
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// Checks `lo < value < hi` (open) and finiteness, naming the field otherwise.
-pub fn check_open_range(
-    field: &'static str,
-    value: f64,
-    lo: f64,
-    hi: f64,
-    allowed: &'static str,
-) -> Result<f64> {
-    if value.is_finite() && value > lo && value < hi {
-        Ok(value)
-    } else {
-        Err(Error::Parameter {
-            field,
-            value: value.to_string(),
-            allowed,
-        })
+pub use crate::checks::check_open_range;
+
+impl From<OutOfRange> for Error {
+    fn from(e: OutOfRange) -> Self {
+        Error::Parameter {
+            field: e.field,
+            value: e.value,
+            allowed: e.allowed,
+        }
     }
 }

@@ -2,38 +2,85 @@
 //! solid domain, discretized with C1 Loop-subdivision thin-shell elements
 //! (Cirak, Ortiz & Schröder 2000).
 //!
-//! Layers, each trusting only the ones above it in this list:
-//! - [`mesh`]: validated closed control meshes, icospheres, solid-domain labelling;
-//! - [`subdivision`]: the exact Loop limit-surface basis and quadrature tables;
-//! - [`geometry`]: metric, normal and curvatures from the local jet;
-//! - [`energy`]: energy densities of the jet with exact gradients and Hessians;
-//! - [`assembly`]: element loops into a fixed sparse pattern;
-//! - [`model`]: the vesicle: solid reference state and energy integrands on the mesh,
-//!   and its limit surface sampled for output;
-//! - [`solve`]: the Newton-KKT solver;
-//! - [`continuation`]: a generic pseudo-arclength engine (folds, branch points,
-//!   branch switching) on any problem that can factor its Jacobian;
-//! - [`stability`]: lowest eigenvalues of the constrained Hessian and the count n_neg;
-//! - [`io`]: files: scenes, atomic writes, the HDF5 run file and its XDMF sidecar.
+//! # Layers
 //!
-//! - [`analysis`]: shape features and class of a state's solid domain.
+//! Each module uses only the modules listed before it (checked by tests/layers.rs,
+//! which reads the list below):
 //!
-//! Beside them, [`render`] draws shapes and branch plots as PNG (it needs only plain
-//! arrays of positions, triangles and values).
+//! 1. [`numerics`]: domain-free numerics: random source, Lanczos, root finding, the
+//!    pseudo-arclength continuation engine;
+//! 2. [`files`]: atomic file writes; [`checks`]: range checks of inputs;
+//! 3. [`geometry`]: metric, normal and curvatures from the local jet;
+//! 4. [`mesh`]: validated closed control meshes, icospheres, solid-domain labelling;
+//! 5. [`subdivision`]: the exact Loop limit-surface basis, quadrature tables and
+//!    surface integrals;
+//! 6. [`energy`]: energy densities of the jet with exact gradients and Hessians;
+//! 7. [`assembly`]: element loops into a fixed sparse pattern;
+//! 8. [`model`]: the vesicle (parameters, solid reference, terms, reduced units), its
+//!    state and constraint targets, and its limit surface sampled for output;
+//! 9. [`stability`]: lowest eigenvalues of the constrained Hessian and the count n_neg;
+//! 10. [`solve`]: sparse LDLᵀ with inertia, the KKT system, the Newton driver, the
+//!     homotopy on the targets and the vesicle as a continuation problem;
+//! 11. [`io`]: scene files, the HDF5 run file and its XDMF sidecar;
+//! 12. [`analysis`]: shape features and class of a state's solid domain, energy
+//!     crossings of traced branches;
+//! 13. [`validation`]: independent references (axisymmetric fluid vesicles);
+//! 14. [`render`]: pictures and plots from plain arrays;
+//! 15. [`error`]: the crate-wide error, which every layer's own error converts into;
+//! 16. [`report`]: the validation studies behind `vesicle validate`.
+//!
+//! # Example
+//!
+//! The equilibrium of a pure-fluid vesicle at reduced volume v̄ = 0.9 on the level-2
+//! icosphere, from a prolate start:
+//!
+//! ```
+//! use vesicle::mesh::icosphere;
+//! use vesicle::model::{Parameters, Targets, Vesicle};
+//! use vesicle::solve::{NewtonSettings, NewtonSolver};
+//!
+//! # fn main() -> vesicle::error::Result<()> {
+//! let mesh = icosphere(2)?.ellipsoid(1.5);
+//! let vesicle = Vesicle::new(&mesh, Parameters::default())?;
+//! let mut solver = NewtonSolver::new(&vesicle, NewtonSettings::default())?;
+//! let start = solver.start_at(&mesh.vertices);
+//! let eq = solver.solve(start, Targets::at(&vesicle, 0.9))?;
+//! assert!(eq.last.residual < 1e-10);
+//! println!("Ē = {:.6}", vesicle.reduced.energy(eq.energies.bending));
+//! # Ok(())
+//! # }
+//! ```
+
+pub mod numerics;
+
+pub mod files;
+
+pub mod checks;
+
+pub mod geometry;
+
+pub mod mesh;
+
+pub mod subdivision;
+
+pub mod energy;
+
+pub mod assembly;
+
+pub mod model;
+
+pub mod stability;
+
+pub mod solve;
+
+pub mod io;
 
 pub mod analysis;
-pub mod assembly;
-pub mod continuation;
-pub mod energy;
-pub mod error;
-pub mod geometry;
-pub mod io;
-pub mod mesh;
-pub mod model;
-pub mod random;
-pub mod render;
-pub mod report;
-pub mod solve;
-pub mod stability;
-pub mod subdivision;
+
 pub mod validation;
+
+pub mod render;
+
+pub mod error;
+
+pub mod report;

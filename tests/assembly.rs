@@ -8,9 +8,9 @@ mod common;
 use common::{displaced, icosphere, Rng};
 use nalgebra::{Rotation3, Vector3};
 use vesicle::energy::Order;
-use vesicle::geometry::SurfaceIntegrals;
 use vesicle::model::check::check_derivatives;
 use vesicle::model::{Parameters, Vesicle};
+use vesicle::subdivision::SurfaceIntegrals;
 
 fn composite(level: u32, phi: f64, tbar: f64) -> Vesicle {
     let p = Parameters {

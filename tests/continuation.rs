@@ -1,18 +1,18 @@
 //! The pseudo-arclength engine on the analytic samples of
-//! `vesicle::continuation::samples`: folds passed and located, branch points
+//! `vesicle::numerics::continuation::samples`: folds passed and located, branch points
 //! located and switched, the near-double pair, step rejection, hooks, summaries.
 
-use vesicle::continuation::bordered::BorderedSystem;
-use vesicle::continuation::samples::{
+use vesicle::numerics::continuation::bordered::BorderedSystem;
+use vesicle::numerics::continuation::problem::Result;
+use vesicle::numerics::continuation::samples::{
     bratu_fold, Bratu, Dense, DenseSystem, Fold, Pitchfork, SplitPair, Spurious, Transcritical,
 };
-use vesicle::continuation::{
+use vesicle::numerics::continuation::{
     AcceptedState, Continuation, ContinuationError, ContinuationProblem, Flow, InertiaInfo,
     ProblemChange, Scaling, Settings, Sign, SpecialPoint, StopReason, SwitchDirection, Trace,
 };
-use vesicle::error::{Error, Result};
 
-fn quiet(_: &vesicle::continuation::Progress) -> Flow {
+fn quiet(_: &vesicle::numerics::continuation::Progress) -> Flow {
     Flow::Continue
 }
 
@@ -351,12 +351,12 @@ fn a_step_below_ds_min_is_a_clear_failure_with_the_partial_trace() {
         .trace(&[-1.0], -1.0, Sign::Plus, quiet)
         .unwrap_err();
     let message = err.to_string();
-    let Error::Continuation(ContinuationError::StepTooSmall {
+    let ContinuationError::StepTooSmall {
         ds_min,
         trace,
         lambda,
         ..
-    }) = err
+    } = err
     else {
         panic!("unexpected error {err:?}");
     };
@@ -610,22 +610,21 @@ fn bad_settings_and_inputs_are_named() {
         .unwrap_err();
     assert!(matches!(
         err,
-        Error::Continuation(ContinuationError::Dimension {
+        ContinuationError::Dimension {
             expected: 1,
             found: 2
-        })
+        }
     ));
     // Exactly at the fold the tangent is not defined by λ's direction.
     let err = Continuation::new(&mut problem, Settings::default())
         .unwrap()
         .trace(&[0.0], 0.0, Sign::Plus, quiet)
         .unwrap_err();
-    assert!(
-        matches!(err, Error::Continuation(ContinuationError::Start { .. })),
-        "{err}"
-    );
+    assert!(matches!(err, ContinuationError::Start { .. }), "{err}");
     // A malformed sparse pattern is an error, not a panic.
-    let err = vesicle::solve::SymmetricFactor::with_pattern(2, vec![0, 1, 2], vec![0, 0]).err();
+    let err =
+        vesicle::numerics::linear::SymmetricFactor::with_pattern(2, vec![0, 1, 2], vec![0, 0])
+            .err();
     assert!(err.unwrap().to_string().contains("column 1"));
 }
 

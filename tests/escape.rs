@@ -9,8 +9,9 @@ mod common;
 use common::states::{composite_vesicle, fluid_to};
 use nalgebra::{Matrix3, Vector3};
 use vesicle::geometry::SurfacePoint;
+use vesicle::model::Targets;
 use vesicle::model::Vesicle;
-use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver, Targets};
+use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver};
 
 /// Ē = (E_bend + E_strain)/8πB_f.
 fn energy(v: &Vesicle, eq: &Equilibrium) -> f64 {

@@ -6,9 +6,9 @@ mod common;
 
 use common::{icosphere, perturbed, surface};
 use nalgebra::Vector3;
-use vesicle::geometry::{Jet, SurfaceIntegrals, SurfacePoint};
+use vesicle::geometry::{Jet, SurfacePoint};
 use vesicle::subdivision::box_spline::{regular_basis, LATTICE};
-use vesicle::subdivision::{LoopSurface, TriangleRule};
+use vesicle::subdivision::{LoopSurface, SurfaceIntegrals, TriangleRule};
 
 /// A regular 12-point patch whose control points sample `map` at the triangular
 /// lattice of spacing h; returns the worst |H − H_exact| and |K − K_exact| over the

@@ -17,8 +17,9 @@ use vesicle::io::run_file::{
     xdmf_path, Array, RunFile, RunFileError, RunHeader, RunMesh, RunWriter, Scalar, StateRecord,
     StateScalars,
 };
+use vesicle::model::State;
 use vesicle::model::{Parameters, SurfaceSampler, Vesicle};
-use vesicle::solve::newton::{Anchor, State};
+use vesicle::solve::newton::Anchor;
 
 /// A fresh directory for one test.
 fn scratch_dir(name: &str) -> PathBuf {
@@ -581,6 +582,26 @@ fn bad_run_files_and_outputs_are_reported() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("--out"), "{}", stderr(&out));
+    // A run file read by --init is never the output, with or without --force, nor
+    // under another spelling of its path: replacing it would lose its other states.
+    let before = std::fs::read(&reference_path).unwrap();
+    let respelled = reference_path.parent().unwrap().join(".").join("ref.h5");
+    for out in [r, arg(&respelled)] {
+        for force in [false, true] {
+            let force = if force { "--force" } else { "--json" };
+            fails_with(
+                &["solve", "--init", r, "--vbar", "0.9", "-o", out, force],
+                &["out", "a file other than the run files read"],
+            );
+            fails_with(
+                &[
+                    "trace", "--init", r, "--vbar", "0.9", "--steps", "1", "--out", out, force,
+                ],
+                &["out", "a file other than the run files read"],
+            );
+        }
+    }
+    assert_eq!(std::fs::read(&reference_path).unwrap(), before);
 }
 
 #[test]

@@ -14,9 +14,10 @@ use nalgebra::{Matrix3, Vector3};
 use vesicle::assembly::Integrand;
 use vesicle::energy::Order;
 use vesicle::model::check::check_derivatives;
+use vesicle::model::Targets;
 use vesicle::model::{MembraneQuadrature, Parameters, Vesicle};
 use vesicle::report::stiff::{membrane_locking, LOCKING_TBARS, LOCKING_TOLERANCE};
-use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets};
+use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
 use vesicle::stability::Stability;
 
 fn composite(level: u32, tbar: f64, rule: MembraneQuadrature) -> Vesicle {

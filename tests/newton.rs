@@ -6,9 +6,10 @@
 mod common;
 
 use common::states::{self, ellipsoid};
-use vesicle::geometry::SurfaceIntegrals;
+use vesicle::model::Targets;
 use vesicle::model::Vesicle;
-use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets, FLOOR_BAND};
+use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, FLOOR_BAND};
+use vesicle::subdivision::SurfaceIntegrals;
 
 /// r_{k+1} ≤ C r_k² over the last three residuals of the final level, for the
 /// steps that land above the round-off floor (~1e-13, where r_{k+1} can no longer

@@ -11,9 +11,10 @@ use common::states::{composite, fluid_to};
 use common::Rng;
 use nalgebra::Vector3;
 use vesicle::energy::Order;
+use vesicle::model::State;
 use vesicle::model::Vesicle;
-use vesicle::solve::linear::symmetric_product;
-use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings, State};
+use vesicle::numerics::linear::symmetric_product;
+use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings};
 use vesicle::stability::{Stability, StabilityError, StabilitySettings};
 
 fn flat(u: &[Vector3<f64>]) -> Vec<f64> {

@@ -1,6 +1,6 @@
 //! The bias of the fluid's tangential stabilization (solve::newton module doc) on the
 //! level-3 prolate at v̄ = 0.8, against the axisymmetric reference, for a range of
-//! final stabilization strengths θ_min. Measured (session 6): θ_min = 1e-4 gives
+//! final stabilization strengths θ_min. Measured (validation/CONVERGENCE.md, level 3): θ_min = 1e-4 gives
 //! Ē +1.46e-5, scale identity −1.2e-5 (26 iterations); 1e-6 and 1e-8 both give
 //! Ē +1.18e-5, scale identity −1.3e-5 (372 iterations: below θ = 1e-4 the anchored
 //! solves fail and the last converged level is kept, as the newton module doc says).
@@ -12,8 +12,9 @@
 mod common;
 
 use common::icosphere;
+use vesicle::model::Targets;
 use vesicle::model::{Parameters, Vesicle};
-use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver, Targets};
+use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
 use vesicle::validation::axisymmetric::REFERENCE_TABLE;
 
 const VBAR: f64 = 0.8;

@@ -1,5 +1,4 @@
-//! The quick validation suite as a test (issue 7: "`quick` runs in minutes on 2 cores
-//! and is part of the tests"): `vesicle validate --suite quick` must pass every study
+//! The quick validation suite as a test (it runs in minutes on 2 cores): `vesicle validate --suite quick` must pass every study
 //! it runs and write its results file. Measured: 134 s on 2 idle cores, of which 126 s
 //! are the composite states (level 3, flat-cap solve, sweep and the v̄* search).
 

@@ -40,7 +40,7 @@
 //!   "cap" otherwise; test 4 does the same. Its crumple is "sharp, localized
 //!   deformation but low global strain", hence the strain condition of test 2 (the
 //!   same fraction). Added after the level-4 inflation at Φ = 0.15, t̄ = 1e-3
-//!   (session 6): without it the fading wrinkles at γ̃ = 0.10–0.25, with
+//!   (validation/GALLERY.md): without it the fading wrinkles at γ̃ = 0.10–0.25, with
 //!   E_strain/E = 0.94–0.99, L/W shrinking from 0.25 to 0.04 along the law and
 //!   ⟨q⟩ < 0.5, were called crumples, after wrinkles and before the cap, where the
 //!   paper has only wrinkles; the crumples its test 2 finds there are the strong,

@@ -1,6 +1,6 @@
 //! Shape analysis of a state's solid domain: the features that tell the paper's shape
-//! classes apart (roll, edge-fold, polygonal-fold, crumple, wrinkle, cap; PHYSICS.md
-//! and the paper's appendix B) and the class itself, with margins.
+//! classes apart (roll, edge-fold, polygonal-fold, crumple, wrinkle, cap; the paper's
+//! Sec. V and appendix B) and the class itself, with margins.
 //!
 //! Everything is measured on the exact Loop limit surface of the state's control
 //! points, in the solid's *material* coordinates: the solid is Lagrangian, so each of
@@ -21,11 +21,15 @@
 //! - E_strain/E from the vesicle's energies at the state;
 //! - [`classify`]: the documented decision tree and the margins of its decisions.
 //!
+//! Beside the features of one state, [`crossing`] finds where the energies of two
+//! traced branches cross (a first-order transition).
+//!
 //! R is the run's R = sqrt(A/4π), A = A_f0 + A_s0, so features of different runs
 //! compare in the reduced units of docs/conventions.md.
 
 pub mod boundary;
 pub mod classify;
+pub mod crossing;
 pub mod crumples;
 pub mod curvature;
 pub mod deflection;

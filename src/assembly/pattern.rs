@@ -10,6 +10,7 @@
 //! diagonal: one u32 per element pair (the block's index k in its column) is
 //! the whole scatter map. Built once per mesh; no hashing or sorting per step.
 
+use crate::numerics::linear::{FactorError, SymmetricFactor};
 use crate::subdivision::LoopSurface;
 
 /// Upper-triangular CSC pattern of the control-point Hessian.
@@ -24,6 +25,12 @@ pub struct HessianPattern {
 }
 
 impl HessianPattern {
+    /// The symbolic LDLᵀ analysis of this pattern, ready for numeric factorizations
+    /// of any values on it.
+    pub fn symmetric_factor(&self) -> Result<SymmetricFactor, FactorError> {
+        SymmetricFactor::with_pattern(self.n_dofs(), self.col_ptr.clone(), self.row_idx.clone())
+    }
+
     /// The pattern of all control-point couplings of `surface`'s elements.
     pub fn new(surface: &LoopSurface) -> Self {
         let nv = surface.n_vertices();

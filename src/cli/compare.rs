@@ -1,7 +1,7 @@
 //! `vesicle compare A.h5 B.h5`: where the energies of two traced branches cross in v̄
 //! (a first-order transition between coexisting shapes, e.g. prolate and oblate, roll
 //! and fold), from the `/branch` tables of two run files, by
-//! [`vesicle::continuation::crossing`] (Hermite interpolation with dĒ/dv̄ = P̄/6 on
+//! [`vesicle::analysis::crossing`] (Hermite interpolation with dĒ/dv̄ = P̄/6 on
 //! every segment monotone in v̄, so folded branches are handled).
 //!
 //! Decisions:
@@ -29,7 +29,7 @@ use super::{shown, Report};
 use clap::Args;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use vesicle::continuation::crossing::{compare, Branch, BranchState, Comparison, Which};
+use vesicle::analysis::crossing::{compare, Branch, BranchState, Comparison, Which};
 use vesicle::error::{Error, Result};
 use vesicle::io::run_file::RunFile;
 

@@ -4,7 +4,7 @@
 //! flat solid is its own reference, so the strain energy there is zero) and evaluates
 //! every term once. Energies are reduced, Ē = E/8πB_f (a fluid sphere has Ē = 1);
 //! areas and volume are in mesh units, with R = sqrt(A/4π) from the reference area
-//! A = A_f0 + A_s0 as in PHYSICS.md. The reported `reduced_volume` uses the *current*
+//! A = A_f0 + A_s0 as in docs/conventions.md. The reported `reduced_volume` uses the *current*
 //! total area, so it is the v̄ of the shape as it stands (the flat cap is not a state
 //! that satisfies the area constraint).
 //!
@@ -15,9 +15,9 @@ use super::{shown, Layers, MeshInput, ParameterInput, Report};
 use clap::Args;
 use std::time::Instant;
 use vesicle::error::Result;
-use vesicle::geometry::SurfaceIntegrals;
 use vesicle::model::check::check_derivatives;
 use vesicle::model::Vesicle;
+use vesicle::subdivision::SurfaceIntegrals;
 
 /// Random directions of the derivative check, from a fixed seed so that a run is
 /// reproducible: enough to catch a wrong term, about two seconds at level 4.

@@ -11,10 +11,10 @@ use super::{initial_shape, shown, Layers, MeshInput, QuadratureInput, Report, So
 use clap::Args;
 use std::time::Instant;
 use vesicle::error::Result;
-use vesicle::geometry::SurfaceIntegrals;
 use vesicle::mesh::MeshQuality;
 use vesicle::model::SolidPart;
 use vesicle::subdivision::LoopSurface;
+use vesicle::subdivision::SurfaceIntegrals;
 
 #[derive(Args, Debug)]
 pub struct GeometryArgs {

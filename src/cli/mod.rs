@@ -7,7 +7,7 @@
 //! shows up as a panic. Cheap checks (parameter ranges, output path) come before the
 //! mesh is read, so that a typo fails at once rather than after a long set-up.
 //!
-//! Flags carry the physics names of PHYSICS.md (`--solid-fraction`, `--tbar`, ...);
+//! Flags carry the physics names of docs/conventions.md (`--solid-fraction`, `--tbar`, ...);
 //! their defaults are read from [`Parameters::default`], the single source of them.
 
 mod analyze;
@@ -101,6 +101,22 @@ pub enum CommandError {
         last_residual: f64,
     },
 }
+
+/// The layers' own errors reach the command line through the crate-wide error.
+macro_rules! input_error {
+    ($($from:ty),*) => {$(
+        impl From<$from> for CommandError {
+            fn from(e: $from) -> Self {
+                CommandError::Input(e.into())
+            }
+        }
+    )*};
+}
+input_error!(
+    vesicle::model::ModelError,
+    vesicle::checks::OutOfRange,
+    vesicle::numerics::continuation::ContinuationError
+);
 
 impl From<Failure> for CommandError {
     fn from(failure: Failure) -> Self {
@@ -219,7 +235,7 @@ pub struct SolidInput {
 impl SolidInput {
     /// The solid fraction, checked against its range.
     pub fn validated(&self) -> Result<Option<f64>> {
-        self.solid_fraction.map(check_solid_fraction).transpose()
+        Ok(self.solid_fraction.map(check_solid_fraction).transpose()?)
     }
 }
 
@@ -238,7 +254,7 @@ impl QuadratureInput {
     }
 }
 
-/// The physical parameters of a vesicle, in the reduced groups of PHYSICS.md.
+/// The physical parameters of a vesicle, in the reduced groups of docs/conventions.md.
 #[derive(Args, Debug)]
 pub struct ParameterInput {
     #[command(flatten)]
@@ -273,7 +289,8 @@ pub struct ParameterInput {
 
 /// `--membrane-quadrature`: the error names the field and its allowed values.
 fn parse_membrane_quadrature(s: &str) -> std::result::Result<MembraneQuadrature, String> {
-    s.parse().map_err(|e: Error| e.to_string())
+    s.parse()
+        .map_err(|e: vesicle::model::ModelError| e.to_string())
 }
 
 impl ParameterInput {
@@ -349,6 +366,17 @@ pub fn shown(path: &Path) -> String {
 /// the output be one of the inputs (`--force` would otherwise turn a run file into a
 /// picture).
 pub fn check_overwrite(path: &Path, force: bool, inputs: &[PathBuf]) -> Result<()> {
+    check_not_an_input(path, inputs)?;
+    if path.exists() && !force {
+        return Err(Error::WouldOverwrite { path: shown(path) });
+    }
+    Ok(())
+}
+
+/// Refuses an output that is one of the files read (compared as canonical paths, so
+/// `./run.h5` and `run.h5` are the same file), whatever `--force` says: replacing it
+/// would lose what was read from it.
+pub fn check_not_an_input(path: &Path, inputs: &[PathBuf]) -> Result<()> {
     let same = |input: &PathBuf| matches!((path.canonicalize(), input.canonicalize()), (Ok(a), Ok(b)) if a == b);
     if inputs.iter().any(same) {
         return Err(Error::Parameter {
@@ -356,9 +384,6 @@ pub fn check_overwrite(path: &Path, force: bool, inputs: &[PathBuf]) -> Result<(
             value: shown(path),
             allowed: "a file other than the run files read",
         });
-    }
-    if path.exists() && !force {
-        return Err(Error::WouldOverwrite { path: shown(path) });
     }
     Ok(())
 }

@@ -14,7 +14,7 @@
 //! `--relative-to REF.h5` draws Ē − Ē_REF(v̄) against v̄ instead of Ē: coexisting
 //! branches (roll and fold of a thin solid) differ by 1e-3 of Ē or less, invisible on
 //! Ē itself, and their crossing is where a curve meets zero. Ē_REF is the Hermite
-//! interpolant of [`vesicle::continuation::crossing`] (the one `vesicle compare`
+//! interpolant of [`vesicle::analysis::crossing`] (the one `vesicle compare`
 //! locates crossings on) on REF's first segment monotone in v̄ that holds the state's
 //! v̄; states outside REF's range are left out.
 
@@ -22,7 +22,7 @@ use super::compare::branch_of as branch_of_run;
 use super::{check_overwrite, shown, Report};
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
-use vesicle::continuation::crossing::Branch;
+use vesicle::analysis::crossing::Branch;
 use vesicle::error::{Error, Result};
 use vesicle::io::run_file::{BranchColumn, RunFile};
 use vesicle::render::axis::Scale;

@@ -13,7 +13,7 @@
 //! on the solid (0 on the fluid side of a boundary vertex) instead of bleeding a
 //! triangle's width into the fluid. The solid's
 //! boundary is drawn in every colouring. The output is replaced only with `--force`,
-//! and written atomically ([`vesicle::io::write_atomically`]).
+//! and written atomically ([`vesicle::files::write_atomically`]).
 
 use super::{check_overwrite, shown, state_caption, stored_state, Report};
 use clap::{Args, ValueEnum};

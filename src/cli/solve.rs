@@ -42,7 +42,7 @@
 //! stage, the reason and the last residual; nothing is reported as a solution then,
 //! and a run file keeps the states finished before it (incomplete).
 
-use super::{shown, CommandError, Layers, ParameterInput, Report};
+use super::{check_not_an_input, shown, CommandError, Layers, ParameterInput, Report};
 use clap::{ArgMatches, Args, ValueEnum};
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -54,9 +54,8 @@ use vesicle::io::run_file::{
 use vesicle::io::Scene;
 use vesicle::mesh::{read_mesh, TriMesh};
 use vesicle::model::{check_reduced_volume, Parameters, SurfaceSampler, Vesicle};
-use vesicle::solve::newton::{
-    Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver, State, Targets,
-};
+use vesicle::model::{State, Targets};
+use vesicle::solve::newton::{Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver};
 use vesicle::subdivision::refine::subdivide_points;
 
 /// Default aspect ratios (height over diameter) of the ellipsoidal starts.
@@ -610,6 +609,9 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
                 "a file name not ending in .xdmf (that is the name of its ParaView sidecar)",
             )
             .into());
+        }
+        if let Some(Start::Run { path, .. }) = &start {
+            check_not_an_input(out, std::slice::from_ref(path))?;
         }
         if out.exists() && !args.force && !args.resume {
             return Err(Error::WouldOverwrite { path: shown(out) }.into());

@@ -1,5 +1,5 @@
 //! `vesicle trace`: follows a branch of equilibria in the reduced volume v̄ by
-//! pseudo-arclength continuation ([`vesicle::continuation::vesicle`]), through folds,
+//! pseudo-arclength continuation ([`vesicle::solve::trace`]), through folds,
 //! locating folds and branch points, and writes every accepted state and every
 //! located point to a run file as it goes.
 //!
@@ -35,20 +35,19 @@
 //! side, the crossing eigenvalue and the null vectors' eigenvalues).
 
 use super::solve::{new_writer, origin, refused, Inputs, SolveArgs, Start, StartState};
-use super::{shown, CommandError, Report};
+use super::{check_not_an_input, shown, CommandError, Report};
 use clap::{ArgMatches, Args};
 use std::io::Write as _;
-use vesicle::continuation::vesicle::{
-    special_point_of, special_record, trace_vesicle, Departure, TracedState,
-};
-use vesicle::continuation::{Flow, Settings, Sign, SwitchDirection};
 use vesicle::error::{check_open_range, Error};
 use vesicle::io::run_file::{
-    Array, RunFile, RunWriter, SpecialPointKind, StateRecord, StateScalars,
+    Array, RunFile, RunWriter, SpecialPointKind, SpecialPointRecord, StateRecord, StateScalars,
 };
 use vesicle::io::Scene;
+use vesicle::model::Targets;
 use vesicle::model::{check_reduced_volume, SurfaceSampler};
-use vesicle::solve::newton::{NewtonSolver, Targets};
+use vesicle::numerics::continuation::{Flow, Settings, Sign, SwitchDirection};
+use vesicle::solve::newton::NewtonSolver;
+use vesicle::solve::trace::{trace_vesicle, Departure, TracedState};
 use vesicle::stability::Stability;
 
 #[derive(Args, Debug)]
@@ -94,7 +93,7 @@ pub struct TraceArgs {
     ds_max: f64,
     /// Keep the start's stabilization anchor along the whole trace instead of moving
     /// it to every accepted state (needed for thin solids, t̄ ≲ 1e-2: module doc of
-    /// vesicle::continuation::vesicle).
+    /// vesicle::solve::trace).
     #[arg(long)]
     fixed_anchor: bool,
     /// Store the K lowest eigenvalues λ̄ = λR⁴/B_f of the physical constrained
@@ -150,10 +149,13 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         )
         .into());
     }
+    let start = inputs.init.as_deref().map(Start::parse);
+    if let Some(Start::Run { path, .. }) = &start {
+        check_not_an_input(out, std::slice::from_ref(path))?;
+    }
     if out.exists() && !solve.force && !resuming {
         return Err(Error::WouldOverwrite { path: shown(out) }.into());
     }
-    let start = inputs.init.as_deref().map(Start::parse);
     let from_run = resuming || matches!(start, Some(Start::Run { .. }));
     if !from_run {
         solve.parameters.parameters(&inputs.layers)?;
@@ -331,7 +333,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     let mut last_state = std::time::Instant::now();
     let mut last_index = writer.n_states().checked_sub(1);
     let mut located: Vec<(SpecialPointKind, serde_json::Value)> = Vec::new();
-    let point = branch_point.as_ref().map(special_point_of);
+    let point = branch_point.as_ref().map(SpecialPointRecord::point);
     let departure = match (&point, &branch_point, &start_eq) {
         (Some(point), Some(record), _) => Departure::BranchPoint {
             point,
@@ -359,8 +361,12 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
                 return Ok(());
             }
             for p in s.special_points {
-                let record =
-                    special_record(vesicle, p, &s.equilibrium.anchor, last_index.unwrap_or(0));
+                let record = SpecialPointRecord::located(
+                    vesicle,
+                    p,
+                    &s.equilibrium.anchor,
+                    last_index.unwrap_or(0),
+                );
                 let index = writer.append_special_point(&record)?;
                 let sc = &record.scalars;
                 let _ = writeln!(

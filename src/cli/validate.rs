@@ -330,7 +330,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
             md + &body
         }
     };
-    vesicle::io::write_atomically(path, md.as_bytes()).map_err(|source| Error::Io {
+    vesicle::files::write_atomically(path, md.as_bytes()).map_err(|source| Error::Io {
         path: shown(path),
         source,
     })?;

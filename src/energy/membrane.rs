@@ -1,4 +1,4 @@
-//! St Venant–Kirchhoff membrane energy of the solid domain (PHYSICS.md):
+//! St Venant–Kirchhoff membrane energy of the solid domain (docs/conventions.md):
 //! ```text
 //! W = Y/(2(1+ν)) [ tr(ε²) + ν/(1−ν) (tr ε)² ]      per unit reference area,
 //! ε = ½ G⁻¹ (g − G)                                 mixed Green–Lagrange strain,

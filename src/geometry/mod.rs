@@ -15,10 +15,6 @@
 //! Sign convention (docs/conventions.md): with the outward normal, `b_αβ` is negative
 //! on a sphere, so a sphere of radius R has `H = -1/R` and `K = 1/R²`.
 
-pub mod integrals;
-
-pub use integrals::SurfaceIntegrals;
-
 use nalgebra::Vector3;
 
 /// Number of scalar entries of a jet: six 3-vectors.

@@ -61,8 +61,9 @@ use super::xdmf::{self, XdmfLayout};
 use super::{temporary_beside, write_atomically};
 use crate::error::Error;
 use crate::mesh::TriMesh;
+use crate::model::State;
 use crate::model::{MembraneQuadrature, Parameters, SampledSurface, SurfaceSampler, Vesicle};
-use crate::solve::newton::{Anchor, Equilibrium, State};
+use crate::solve::newton::{Anchor, Equilibrium};
 use h5::types::VarLenUnicode;
 use hdf5_metno as h5;
 use nalgebra::Vector3;
@@ -1397,7 +1398,7 @@ fn get_membrane_quadrature(file: &h5::File) -> h5::Result<MembraneQuadrature> {
     }
     get_str(file, "membrane_quadrature")?
         .parse()
-        .map_err(|e: crate::error::Error| h5::Error::from(e.to_string()))
+        .map_err(|e: crate::model::ModelError| h5::Error::from(e.to_string()))
 }
 
 fn read_header(file: &h5::File) -> h5::Result<RunHeader> {

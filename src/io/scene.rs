@@ -2,7 +2,7 @@
 //! line.
 //!
 //! A scene names the control mesh, the initial shape, the target reduced volume, the
-//! physical parameters (the reduced groups of PHYSICS.md, the same names and ranges as
+//! physical parameters (the reduced groups of docs/conventions.md, the same names and ranges as
 //! [`Parameters`]) and the Newton settings a user may tune:
 //!
 //! ```toml

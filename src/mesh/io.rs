@@ -255,7 +255,7 @@ impl fmt::Display for RoundTrip {
 }
 
 fn write_atomically(path: &Path, contents: &[u8]) -> Result<(), MeshIoError> {
-    crate::io::write_atomically(path, contents).map_err(|source| MeshIoError::Write {
+    crate::files::write_atomically(path, contents).map_err(|source| MeshIoError::Write {
         path: path.to_path_buf(),
         source,
     })

@@ -16,7 +16,7 @@
 use super::Vesicle;
 use crate::assembly::HessianPattern;
 use crate::energy::Order;
-use crate::random::SplitMix;
+use crate::numerics::random::SplitMix;
 use nalgebra::Vector3;
 
 /// Worst relative errors of one term.

@@ -1,7 +1,7 @@
 //! The discretized vesicle: its Loop surface, the solid domain's reference state and
 //! the energy integrands placed on the mesh.
 //!
-//! `F = E_bend + E_strain + γ (A_f − A_f0) − P (V − V0)` (../shared/PHYSICS.md) is
+//! `F = E_bend + E_strain + γ (A_f − A_f0) − P (V − V0)` (docs/conventions.md) is
 //! assembled from four integrands:
 //! - [`Bending`]: `(B/2)(2H − c0)² dA` on every element, `B = B_f` on fluid and
 //!   `B_s = β B_f` on solid elements;
@@ -56,10 +56,14 @@ use std::ops::Range;
 use std::sync::Arc;
 
 pub mod check;
+pub mod error;
 pub mod sampled;
+pub mod state;
 pub mod vesicle;
 
+pub use error::ModelError;
 pub use sampled::{SampledSurface, SurfaceSampler};
+pub use state::{limit_normals, lumped_areas, State, Targets};
 pub use vesicle::{
     check_reduced_volume, check_solid_fraction, flat_cap_start, Energies, MembraneQuadrature,
     Parameters, TermIndex, Vesicle, VBAR_MAX_SOLID,
@@ -317,7 +321,7 @@ impl<D: Density + Sync> Integrand for Placed<D> {
     }
 }
 
-/// The reduction to the dimensionless groups of PHYSICS.md, for `B_f` and a total
+/// The reduction to the dimensionless groups of docs/conventions.md, for `B_f` and a total
 /// reference area `A = A_f0 + A_s0`.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct Reduced {

@@ -32,9 +32,9 @@
 //!   `boundary_edges` are the refined edges between a solid and a fluid triangle,
 //!   oriented as in their solid triangle (the solid on the left seen from outside).
 
+use super::error::Result;
 use super::Vesicle;
 use crate::energy::{ReferenceMetric, SvkMaterial, SvkMembrane};
-use crate::error::Result;
 use crate::geometry::{slot, GeometryError, Jet, SurfacePoint};
 use crate::subdivision::refine::loop_subdivide;
 use crate::subdivision::{patch, BasisJet};

@@ -30,20 +30,27 @@
 //! Moduli: `B_f = 1`, `B_s = β`, `Y = B_s/(t̄ R)²` with `R = sqrt((A_f0 + A_s0)/4π)`,
 //! spontaneous curvature `c0 = c̄0 / R` (on fluid and solid alike).
 
+use super::error::{ModelError, Result};
 use super::{area_of, enclosed_volume, Bending, Membrane, Reduced, SolidPart};
 use crate::assembly::{Assembler, Assembly, Integrand};
+use crate::checks::{check_open_range, OutOfRange};
 use crate::energy::{Helfrich, Order, SvkMaterial};
-use crate::error::{check_open_range, Error, Result};
-use crate::geometry::SurfaceIntegrals;
 use crate::mesh::{flat_cap, SolidDomain, TriMesh};
 use crate::subdivision::refine::{loop_subdivide, subdivide_points};
+use crate::subdivision::SurfaceIntegrals;
 use crate::subdivision::{LoopSurface, TriangleRule};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
 /// Checks Φ against its range (0, 1/3) (see the module doc for the upper bound).
 pub fn check_solid_fraction(phi: f64) -> Result<f64> {
-    check_open_range("solid_fraction", phi, 0.0, 1.0 / 3.0, "(0, 1/3)")
+    Ok(check_open_range(
+        "solid_fraction",
+        phi,
+        0.0,
+        1.0 / 3.0,
+        "(0, 1/3)",
+    )?)
 }
 
 /// The largest reduced volume accepted, with a solid: v̄ is measured with the
@@ -74,7 +81,13 @@ pub fn check_reduced_volume(
             "(0, 1] for a pure fluid, (0, 1.1] with a solid",
         ),
     };
-    check_open_range(field, vbar, 0.0, hi * (1.0 + f64::EPSILON), allowed)
+    Ok(check_open_range(
+        field,
+        vbar,
+        0.0,
+        hi * (1.0 + f64::EPSILON),
+        allowed,
+    )?)
 }
 
 /// The flat-cap initial shape and solid domain for a solid fraction Φ on a control
@@ -113,12 +126,12 @@ impl std::fmt::Display for MembraneQuadrature {
 }
 
 impl std::str::FromStr for MembraneQuadrature {
-    type Err = Error;
+    type Err = ModelError;
     fn from_str(s: &str) -> Result<Self> {
         match s {
             "full" => Ok(MembraneQuadrature::Full),
             "reduced" => Ok(MembraneQuadrature::Reduced),
-            _ => Err(Error::Choice {
+            _ => Err(ModelError::Choice {
                 field: "membrane_quadrature",
                 value: s.to_string(),
                 allowed: "full, reduced",
@@ -166,7 +179,7 @@ impl Default for Parameters {
 
 impl Parameters {
     /// γ̃ = t̄²γ̄/(βΦ): a reduced tension γ̄ in units of the solid's stretching
-    /// modulus (PHYSICS.md); `None` for a pure fluid.
+    /// modulus (docs/conventions.md); `None` for a pure fluid.
     pub fn strain_tension(&self, tension: f64) -> Option<f64> {
         self.solid_fraction
             .map(|phi| self.tbar.powi(2) * tension / (self.beta * phi))
@@ -181,11 +194,12 @@ impl Parameters {
             check_open_range("poisson", self.poisson, -1.0, 1.0, "(-1, 1)")?;
         }
         if !self.spontaneous_curvature.is_finite() {
-            return Err(Error::Parameter {
-                field: "spontaneous_curvature",
-                value: self.spontaneous_curvature.to_string(),
-                allowed: "any finite number",
-            });
+            return Err(OutOfRange::new(
+                "spontaneous_curvature",
+                self.spontaneous_curvature,
+                "any finite number",
+            )
+            .into());
         }
         TriangleRule::dunavant(self.quadrature_degree)?;
         Ok(())

@@ -626,11 +626,11 @@ impl Canvas {
     }
 
     /// Writes the image to `path` as PNG, atomically (a temporary file renamed).
-    pub fn save_png(&self, path: &Path) -> crate::error::Result<()> {
+    pub fn save_png(&self, path: &Path) -> Result<(), RenderError> {
         let bytes = self.encode_png()?;
-        crate::io::write_atomically(path, &bytes).map_err(|source| crate::error::Error::Io {
+        crate::files::write_atomically(path, &bytes).map_err(|source| RenderError::Write {
             path: path.display().to_string(),
-            source,
+            reason: source.to_string(),
         })
     }
 }

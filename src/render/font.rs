@@ -4,7 +4,7 @@
 //! hollow box for anything else.
 //!
 //! Why our own font: the pictures must be made headless, identically on every machine,
-//! with no system font library (a decision of issue 5). The glyphs were drawn for this
+//! with no system font library. The glyphs were drawn for this
 //! crate; [`GLYPH_ART`] is the whole design, readable as pictures: bands of ten
 //! glyphs, each band a header line naming the glyphs (one every six columns) and nine
 //! rows of art, `#` ink and `.` paper. The space is implicit (no ink, fixed advance).

@@ -1,7 +1,7 @@
-//! Headless pictures: shapes of vesicles coloured by a field, and plots of branches
-//! (issue 5, parts 4-5). Everything is drawn by this module on one RGB [`Canvas`] and
-//! written as PNG; no plotting library and no system font is used, so a picture is
-//! the same on every machine (a decision of issue 5).
+//! Headless pictures: shapes of vesicles coloured by a field, and plots of branches.
+//! Everything is drawn by this module on one RGB [`Canvas`] and written as PNG; no
+//! plotting library and no system font is used, so a picture is the same on every
+//! machine.
 //!
 //! Modules, one job each:
 //! - [`font`]: the crate's own 5×9 bitmap font and text layout (with `^{}`/`_{}`);
@@ -47,8 +47,8 @@
 //! `shape::render_picture` and `plot::Figure::render_with_axes` return the same
 //! images with their layout (panels and projections; axes and the data → pixel
 //! transform), for tests and for callers that annotate. Every error is a
-//! [`RenderError`] naming the bad field, index or range; it converts into
-//! [`crate::error::Error`] with `?`.
+//! [`RenderError`] naming the bad field, index or range, or the file that could not
+//! be written.
 
 pub mod axis;
 pub mod camera;
@@ -76,6 +76,8 @@ pub enum RenderError {
     ImageSize { width: u64, height: u64 },
     #[error("the surface has no triangles")]
     NoTriangles,
+    #[error("{path}: {reason}")]
+    Write { path: String, reason: String },
     #[error("a shape picture needs at least one view (x, y, z or iso)")]
     NoViews,
     #[error("vertex {vertex} has a non-finite position")]

@@ -260,7 +260,7 @@ impl Figure {
     }
 
     /// Draws the figure and writes it to `path` as PNG (atomically).
-    pub fn save(&self, path: &Path) -> crate::error::Result<()> {
+    pub fn save(&self, path: &Path) -> Result<(), RenderError> {
         self.render()?.save_png(path)
     }
 

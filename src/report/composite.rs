@@ -27,7 +27,8 @@ use super::Section;
 use crate::error::Result;
 use crate::mesh::icosphere;
 use crate::model::{Parameters, Vesicle};
-use crate::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver, State, Targets};
+use crate::model::{State, Targets};
+use crate::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver};
 use std::fmt::Write;
 use std::time::Instant;
 

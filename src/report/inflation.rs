@@ -18,7 +18,7 @@
 //!
 //! 1. The flat cap on icosphere level [`START_LEVEL`] (642 control points) at
 //!    v̄ = [`START_VBAR`], one minimizing solve (tolerance 1e-10). Thin solids do not
-//!    converge from their own flat cap on finer nets (closing notes of issue 6), so
+//!    converge from their own flat cap on finer nets (validation/THIN.md), so
 //!    finer levels are reached by refinement: the vesicle and its equilibrium
 //!    Loop-subdivided ([`Vesicle::refined`]), solved again on the finer net.
 //! 2. Deflation on the final level to [`DEFLATED_VBAR`] by minimizing solves in steps
@@ -43,7 +43,7 @@
 //! from the last state; the inflation stops, with its reason, below [`MIN_STEP`].
 //!
 //! Why not `vesicle trace`: its arclength weighs the multipliers linearly
-//! (`ε(R²/B_f)²` on γ, module doc of [`crate::continuation::vesicle`]), so a step has
+//! (`ε(R²/B_f)²` on γ, module doc of [`crate::solve::trace`]), so a step has
 //! a fixed size in γ̄. Measured (level 4, Φ = 0.15, t̄ = 1e-3, from the polygonal fold
 //! at γ̄ = 206): 4.5 in γ̄ per step at ds_max = 1, where γ̃ = 0.4 needs γ̄ = 6e4; with
 //! ds_max = 50 the corrector failed at every ds down to 1e-5 at γ̄ = 618 (v̄ =
@@ -64,9 +64,10 @@ use crate::error::Result;
 use crate::io::run_file::{RunHeader, RunMesh, RunWriter, StateRecord};
 use crate::mesh::icosphere;
 use crate::model::{Parameters, SurfaceSampler, Vesicle, VBAR_MAX_SOLID};
+use crate::model::{State, Targets};
 use crate::render::canvas::MarkerShape;
 use crate::render::plot::{Figure, Scale, Series};
-use crate::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, State, Targets};
+use crate::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
 use crate::subdivision::refine::subdivide_points;
 use rayon::prelude::*;
 use std::fmt::Write;

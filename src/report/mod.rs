@@ -9,12 +9,13 @@ pub mod stiff;
 mod traces;
 
 use crate::error::Result;
-use crate::geometry::SurfaceIntegrals;
 use crate::mesh::icosphere;
 use crate::model::check::check_derivatives;
+use crate::model::Targets;
 use crate::model::{Parameters, Vesicle};
-use crate::random::SplitMix;
-use crate::solve::newton::{Equilibrium, Failure, Mode, NewtonSettings, NewtonSolver, Targets};
+use crate::numerics::random::SplitMix;
+use crate::solve::newton::{Equilibrium, Failure, Mode, NewtonSettings, NewtonSolver};
+use crate::subdivision::SurfaceIntegrals;
 use crate::subdivision::{LoopSurface, TriangleRule};
 pub use composite::composite_states;
 pub use convergence::{convergence, richardson, Extrapolation};

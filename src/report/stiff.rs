@@ -168,8 +168,9 @@
 use super::Section;
 use crate::error::Result;
 use crate::mesh::icosphere;
+use crate::model::Targets;
 use crate::model::{MembraneQuadrature, Parameters, Vesicle};
-use crate::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets};
+use crate::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
 use crate::stability::{Condition, Stability};
 use std::fmt::Write;
 use std::time::Instant;
@@ -202,7 +203,7 @@ impl StiffCase {
             Start::FlatCap => sphere,
             Start::Ellipsoid(aspect) => sphere.ellipsoid(aspect),
         };
-        Vesicle::new(&shape, self.parameters)
+        Ok(Vesicle::new(&shape, self.parameters)?)
     }
 }
 

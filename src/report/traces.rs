@@ -1,9 +1,9 @@
-//! The fluid branches traced by pseudo-arclength continuation (issue 6): the prolate
+//! The fluid branches traced by pseudo-arclength continuation: the prolate
 //! from v̄ = 0.97 down to 0.6 and the oblate from 0.97 down to 0.55 on one icosphere
 //! level, every accepted state against the independent axisymmetric reference
 //! ([`crate::validation::axisymmetric::branch`], 48 modes), the physical stability
 //! count along both, the branch points located on it, and the prolate/oblate energy
-//! crossing ([`crate::continuation::crossing`], cubic Hermite in v̄ with
+//! crossing ([`crate::analysis::crossing`], cubic Hermite in v̄ with
 //! dĒ/dv̄ = P̄/6) against the reference crossing
 //! ([`crate::validation::axisymmetric::prolate_oblate_crossing`]). It also writes the
 //! branch diagram Ē(v̄) with stable and unstable parts.
@@ -18,21 +18,22 @@
 //! and the crossing within `CROSSING_TOLERANCE` of the reference's.
 
 use super::Section;
-use crate::continuation::crossing::{self, Branch as CrossingBranch, BranchState};
-use crate::continuation::vesicle::{trace_vesicle, Departure, TracedState};
-use crate::continuation::{Flow, Settings, Sign, SpecialPoint};
+use crate::analysis::crossing::{self, Branch as CrossingBranch, BranchState};
 use crate::error::Result;
 use crate::mesh::icosphere;
+use crate::model::Targets;
 use crate::model::{Parameters, Vesicle};
+use crate::numerics::continuation::{Flow, Settings, Sign, SpecialPoint};
 use crate::render::plot::{BranchPoint, Figure, PointKind, Series, SpecialPoint as Marker};
-use crate::solve::newton::{Mode, NewtonSettings, NewtonSolver, Targets};
+use crate::solve::newton::{Mode, NewtonSettings, NewtonSolver};
+use crate::solve::trace::{trace_vesicle, Departure, TracedState};
 use crate::validation::axisymmetric::{self, Branch};
 use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 
 /// Relative energy error allowed on level 4 (measured: ≤ 5e-5 for direct solves,
-/// session 1; RESULTS.md "fluid branches").
+/// RESULTS.md "fluid branches").
 const ENERGY_TOLERANCE: f64 = 1e-4;
 /// |v̄ crossing − reference| allowed.
 const CROSSING_TOLERANCE: f64 = 1e-4;

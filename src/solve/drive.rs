@@ -13,7 +13,8 @@
 //! final solve then starts from the last converged step); only the final solve's
 //! failure is an error.
 
-use super::newton::{Equilibrium, Failure, Iteration, NewtonSolver, State, Targets, Timings};
+use super::newton::{Equilibrium, Failure, Iteration, NewtonSolver, Timings};
+use crate::model::{State, Targets};
 use std::time::Instant;
 
 /// The homotopy on the constraint targets.

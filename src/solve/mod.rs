@@ -1,10 +1,25 @@
-//! Equilibria: sparse symmetric factorization with inertia ([`linear`]), the
-//! globalized Newton method on the constrained (KKT) system ([`newton`]) and the
-//! homotopy on the constraint targets ([`drive`]).
+//! Equilibria of the vesicle and branches of them.
+//!
+//! - [`stabilization`]: the fluid's tangential stabilization and its [`Anchor`];
+//! - [`kkt`]: the KKT system of one state (LDLᵀ of the stabilized Hessian, Schur
+//!   complement of the two constraints, inertia);
+//! - [`newton`]: the globalized Newton driver on it, with stabilization levels;
+//! - [`escape`]: leaving saddles along negative curvature;
+//! - [`drive`]: the homotopy on the constraint targets for distant targets;
+//! - [`trace`]: the vesicle as a continuation problem in v̄, for
+//!   [`crate::numerics::continuation`].
 
 pub mod drive;
-pub mod linear;
+pub mod escape;
+pub mod kkt;
 pub mod newton;
+pub mod stabilization;
+pub mod trace;
 
 pub use drive::Ramp;
-pub use linear::{FactorError, Inertia, SymmetricFactor};
+pub use kkt::KktSystem;
+pub use newton::{
+    Equilibrium, Failure, Iteration, Mode, NewtonSettings, NewtonSolver, SolveError, Timings,
+    FLOOR_BAND,
+};
+pub use stabilization::{Anchor, Stabilization};

@@ -26,7 +26,7 @@
 //! ([`LOWEST_TOLERANCE`]) rather than the stability analysis' 1e-6: at κ ≳ 1e10 the
 //! shift-invert solves do not deliver more.
 //!
-//! λ_max: Lanczos ([`super::lanczos`], the same code as the shift-invert iteration)
+//! λ_max: Lanczos ([`crate::numerics::lanczos`], the same code as the shift-invert iteration)
 //! on the operator `q ↦ P M_T⁻¹ H_T P q`, with P the M-orthogonal projector onto the
 //! constraint subspace (the constraints are M-orthonormal, so P = I − Σ c cᵀM). It
 //! is M-self-adjoint (⟨P M⁻¹H P u, v⟩_M = (Pu)ᵀ H (Pv)) and its eigenvalues on the
@@ -40,11 +40,11 @@
 //! the spectrum is clustered: many short waves of nearly the same stiffness) and the
 //! `lowest` analysis; measured 0.1–0.5 s on level 3 (module doc of the stiff study).
 
-use super::lanczos;
 use super::{Stability, StabilityError};
-use crate::random::SplitMix;
-use crate::solve::linear::symmetric_product;
-use crate::solve::newton::State;
+use crate::model::State;
+use crate::numerics::lanczos;
+use crate::numerics::linear::symmetric_product;
+use crate::numerics::random::SplitMix;
 
 /// Relative Ritz residual at which the largest eigenvalue is accepted.
 pub const LARGEST_TOLERANCE: f64 = 1e-6;

@@ -140,18 +140,18 @@
 //! [`Vesicle::fluid_vertices`]: crate::model::Vesicle::fluid_vertices
 
 mod condition;
-mod lanczos;
 pub mod reduced;
 
+use crate::numerics::lanczos;
 pub use condition::{Condition, LARGEST_TOLERANCE, LOWEST_TOLERANCE};
 pub use reduced::ReducedSpace;
 
 use crate::assembly::Assembly;
 use crate::energy::Order;
 use crate::model::Vesicle;
-use crate::random::SplitMix;
-use crate::solve::linear::{symmetric_product, FactorError, SymmetricFactor};
-use crate::solve::newton::{limit_normals, lumped_areas, State};
+use crate::model::{limit_normals, lumped_areas, State};
+use crate::numerics::linear::{symmetric_product, FactorError, SymmetricFactor};
+use crate::numerics::random::SplitMix;
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 use std::time::Instant;
 

@@ -8,9 +8,11 @@
 //!   regular sub-patch (exact: interior points need finitely many steps);
 //! - [`refine`]: one global Loop subdivision step of a control mesh;
 //! - [`quadrature`]: Dunavant rules on the parametric triangle;
-//! - [`surface`]: per-mesh tables (control points and basis jets at quadrature points).
+//! - [`surface`]: per-mesh tables (control points and basis jets at quadrature points);
+//! - [`integrals`]: area, volume, bending and Gauss–Bonnet integrals of a limit surface.
 
 pub mod box_spline;
+pub mod integrals;
 pub mod patch;
 pub mod quadrature;
 pub mod refine;
@@ -18,5 +20,6 @@ pub mod rules;
 pub mod surface;
 
 pub use box_spline::BasisJet;
+pub use integrals::SurfaceIntegrals;
 pub use quadrature::TriangleRule;
 pub use surface::LoopSurface;

@@ -12,7 +12,7 @@
 //! γ̄  = γ R² / B,   P̄ = P R³ / B
 //! ```
 //!
-//! Conventions: outward normal, `H = −1/R` on a sphere (PHYSICS.md); the energy
+//! Conventions: outward normal, `H = −1/R` on a sphere (docs/conventions.md); the energy
 //! uses `(2H)²`, so the sign of `H` never enters. `P` is the inner minus the outer
 //! pressure (`F` rewards volume when `P > 0`), so a sphere has `P = 2γ/R`.
 //!
@@ -84,6 +84,7 @@
 //! Ritz solution never sees this fourth-order equation, so its vanishing validates
 //! the variational formulation, the energy and the multipliers at once.
 
+use crate::numerics::roots::{illinois, Bracketed, Outcome};
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -899,8 +900,8 @@ pub struct Crossing {
 }
 
 /// The reduced volume in `(lo, hi)` where `Ē_prolate = Ē_oblate`. A bracketing
-/// search (Illinois regula falsi: bisection's guarantee, superlinear rate) on the
-/// energy difference; every evaluation is warm-started from the nearest converged
+/// search ([`crate::numerics::roots::illinois`]: bisection's guarantee, superlinear
+/// rate) on the energy difference; every evaluation is warm-started from the nearest converged
 /// point of each branch. Stops when `|ΔĒ| ≤ 1e-14` (round-off of `Ē`) or the
 /// bracket is below 1e-12.
 pub fn prolate_oblate_crossing(
@@ -924,7 +925,18 @@ pub fn prolate_oblate_crossing(
                 .collect(),
         );
     }
-    let difference = |known: &mut Vec<Vec<State>>, v: f64| -> Result<f64, AxisymmetricError> {
+    let ends = |k: usize, v: f64, known: &[Vec<State>]| CrossingPoint {
+        vbar: v,
+        difference: known[0][k].energy - known[1][k].energy,
+        energy: known[0][k].energy,
+    };
+    let (a, b) = (ends(0, lo, &known), ends(1, hi, &known));
+    if a.difference.signum() == b.difference.signum() {
+        return Err(AxisymmetricError::NoCrossing { lo, hi });
+    }
+    // (v̄, Ē_prolate − Ē_oblate, Ē_prolate) at v̄, each branch warm-started from its
+    // nearest converged point.
+    let mut difference = |v: f64| -> Result<CrossingPoint, AxisymmetricError> {
         let mut e = [0.0; 2];
         for (i, b) in branches.into_iter().enumerate() {
             let nearest = known[i]
@@ -936,49 +948,50 @@ pub fn prolate_oblate_crossing(
             e[i] = s.energy;
             known[i].push(s);
         }
-        Ok(e[0] - e[1])
+        Ok(CrossingPoint {
+            vbar: v,
+            difference: e[0] - e[1],
+            energy: e[0],
+        })
     };
-    let (mut a, mut b) = (lo, hi);
-    let mut fa = known[0][0].energy - known[1][0].energy;
-    let mut fb = known[0][1].energy - known[1][1].energy;
-    if fa.signum() == fb.signum() {
-        return Err(AxisymmetricError::NoCrossing { lo, hi });
+    let lo_sign = a.difference.signum();
+    let search = illinois(
+        a,
+        b,
+        100,
+        |v, _, _| difference(v),
+        |c| c.difference.signum() == lo_sign,
+        |lo, hi| {
+            lo.difference.abs().min(hi.difference.abs()) <= 1e-14 || hi.vbar - lo.vbar <= 1e-12
+        },
+        |_, _| 0.0,
+    );
+    if let Outcome::Failed(e) = search.outcome {
+        return Err(e);
     }
-    let (mut root, mut evaluations) = (0.5 * (a + b), 0);
-    // Which end was kept last time: Illinois halves a stagnant end's value.
-    let mut kept = 0i8;
-    while evaluations < 100 {
-        root = (a * fb - b * fa) / (fb - fa);
-        let fc = difference(&mut known, root)?;
-        evaluations += 1;
-        if fc.abs() <= 1e-14 {
-            break;
-        }
-        if fc.signum() == fa.signum() {
-            a = root;
-            fa = fc;
-            if kept == 1 {
-                fb *= 0.5;
-            }
-            kept = 1;
-        } else {
-            b = root;
-            fb = fc;
-            if kept == -1 {
-                fa *= 0.5;
-            }
-            kept = -1;
-        }
-        if b - a <= 1e-12 {
-            break;
-        }
-    }
-    let energy = known[0].last().map_or(f64::NAN, |s| s.energy);
+    let root = search.best();
     Ok(Crossing {
-        vbar: root,
-        energy,
-        evaluations,
+        vbar: root.vbar,
+        energy: root.energy,
+        evaluations: search.evaluations,
     })
+}
+
+/// A point of the crossing search: Ē_prolate − Ē_oblate at v̄.
+#[derive(Clone, Copy, Debug)]
+struct CrossingPoint {
+    vbar: f64,
+    difference: f64,
+    energy: f64,
+}
+
+impl Bracketed for CrossingPoint {
+    fn abscissa(&self) -> f64 {
+        self.vbar
+    }
+    fn value(&self) -> f64 {
+        self.difference
+    }
 }
 
 /// Multipliers recovered from the unreduced stationarity condition.

@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use vesicle::mesh::TriMesh;
 use vesicle::subdivision::{LoopSurface, TriangleRule};
 
-pub use vesicle::random::SplitMix as Rng;
+pub use vesicle::numerics::random::SplitMix as Rng;
 
 pub fn surface(mesh: &TriMesh) -> LoopSurface {
     LoopSurface::new(mesh, TriangleRule::default()).expect("valid mesh")

@@ -1,9 +1,10 @@
 //! Equilibria the solver and stability tests start from.
 
 use super::icosphere;
-use vesicle::geometry::SurfaceIntegrals;
+use vesicle::model::Targets;
 use vesicle::model::{Parameters, Vesicle};
-use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver, Targets};
+use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
+use vesicle::subdivision::SurfaceIntegrals;
 
 /// A fluid vesicle on an icosphere of the given level stretched to an ellipsoid of
 /// the given aspect (> 1 prolate, < 1 oblate along z).

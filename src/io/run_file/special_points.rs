@@ -1,5 +1,5 @@
 //! The special points of a run: folds and branch points located by `vesicle trace`
-//! ([`crate::continuation`]), and what is needed to leave a branch point onto the
+//! ([`crate::numerics::continuation`]), and what is needed to leave a branch point onto the
 //! new branch later (`vesicle trace --from RUN.h5 --branch-point K`).
 //!
 //! # Layout (docs/hdf5-layout.md)
@@ -31,7 +31,9 @@ use super::{
     append_row, get_attr, get_opt, points, put, put_points, read_state_core, set_attr,
     write_state_core, At, Result, RunFile, RunFileError, RunWriter, Scalar, SPECIAL_POINTS,
 };
-use crate::solve::newton::{Anchor, State};
+use crate::model::{State, Vesicle};
+use crate::numerics::continuation::{NullVector, SpecialKind, SpecialPoint};
+use crate::solve::newton::Anchor;
 use hdf5_metno as h5;
 
 /// The group of the special points' states.
@@ -104,6 +106,97 @@ pub struct SpecialPointRecord {
     pub null_vectors: Vec<Vec<f64>>,
     pub null_eigenvalues: Vec<f64>,
     pub null_residuals: Vec<f64>,
+}
+
+impl SpecialPointRecord {
+    /// The record of a point located along a vesicle trace (reduced units), with
+    /// `anchor` the stabilization in force when it was located and `state_before` the
+    /// stored state before it.
+    pub fn located(
+        vesicle: &Vesicle,
+        point: &SpecialPoint,
+        anchor: &Anchor,
+        state_before: usize,
+    ) -> Self {
+        let state = State::from_unknowns(&point.u);
+        let e = vesicle.energies(&state.x);
+        let r = &vesicle.reduced;
+        let tension = r.tension(state.tension);
+        SpecialPointRecord {
+            scalars: SpecialScalars {
+                kind: match point.kind {
+                    SpecialKind::Fold => SpecialPointKind::Fold,
+                    SpecialKind::BranchPoint => SpecialPointKind::BranchPoint,
+                },
+                step: point.step,
+                state_before,
+                vbar: point.lambda,
+                energy: r.energy(e.bending + e.strain),
+                bending: r.energy(e.bending),
+                strain: r.energy(e.strain),
+                tension,
+                strain_tension: vesicle.parameters.strain_tension(tension),
+                pressure: r.pressure(state.pressure),
+                n_neg_before: point.n_neg_before,
+                n_neg_after: point.n_neg_after,
+                located: point.located,
+                vbar_error: point.lambda_error,
+                eigenvalue: point
+                    .test_function
+                    .is_finite()
+                    .then_some(point.test_function),
+            },
+            state,
+            anchor: anchor.clone(),
+            tangent: point.tangent_u.clone(),
+            tangent_vbar: point.tangent_lambda,
+            null_vectors: point
+                .null_vectors
+                .iter()
+                .map(|v| v.vector.clone())
+                .collect(),
+            null_eigenvalues: point.null_vectors.iter().map(|v| v.rayleigh).collect(),
+            null_residuals: point.null_vectors.iter().map(|v| v.residual).collect(),
+        }
+    }
+
+    /// The engine's point back from its record, to leave it by
+    /// [`crate::solve::trace::Departure::BranchPoint`].
+    pub fn point(&self) -> SpecialPoint {
+        let record = self;
+        let s = &record.scalars;
+        SpecialPoint {
+            kind: match s.kind {
+                SpecialPointKind::Fold => SpecialKind::Fold,
+                _ => SpecialKind::BranchPoint,
+            },
+            step: s.step,
+            lambda: s.vbar,
+            arclength: 0.0,
+            n_neg_before: s.n_neg_before,
+            n_neg_after: s.n_neg_after,
+            det_sign_before: None,
+            det_sign_after: None,
+            test_function: s.eigenvalue.unwrap_or(f64::NAN),
+            lambda_error: s.vbar_error,
+            iterations: 0,
+            located: s.located,
+            null_vectors: record
+                .null_vectors
+                .iter()
+                .zip(&record.null_eigenvalues)
+                .zip(&record.null_residuals)
+                .map(|((v, &rayleigh), &residual)| NullVector {
+                    vector: v.clone(),
+                    residual,
+                    rayleigh,
+                })
+                .collect(),
+            u: record.state.unknowns(),
+            tangent_u: record.tangent.clone(),
+            tangent_lambda: record.tangent_vbar,
+        }
+    }
 }
 
 impl SpecialScalars {

@@ -70,7 +70,12 @@
 //! `n_neg(K) + n_pos(S) − 2`. `accepted` writes the state and re-anchors the
 //! stabilization, returning [`ProblemChange::Changed`].
 
-use crate::error::Result;
+/// What a problem's own failure is to the engine: any error, kept for its message
+/// (a failure while a step is corrected rejects the step; see [`ContinuationProblem`]).
+pub type ProblemError = Box<dyn std::error::Error + Send + Sync>;
+
+/// The result of a problem's callbacks.
+pub type Result<T> = std::result::Result<T, ProblemError>;
 
 /// What one factorization of `G_u` says about its inertia (either may be unknown).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]

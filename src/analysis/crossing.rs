@@ -3,11 +3,11 @@
 //! Ē_A(v̄) = Ē_B(v̄). Such a crossing is a first-order transition of the vesicle, not a
 //! bifurcation: the two states are different shapes, and nothing singular happens on
 //! either branch there, so the continuation's fold and branch-point detection
-//! ([`super::detect`]) cannot see it. It lives in the continuation module because it
-//! reads what a continuation produces (the accepted states of a trace, in trace
-//! order) and completes its list of special points (the `/special_points` table
-//! already reserves the kind "crossing"), yet it needs no problem, factorization or
-//! run file: the inputs are plain numbers, so it is tested on analytic branches.
+//! (`vesicle::numerics::continuation::detect`) cannot see it. It reads what a
+//! continuation produces (the accepted states of a trace, in trace order) and
+//! completes its list of special points (the `/special_points` table reserves the
+//! kind "crossing"), yet it needs no problem, factorization or run file: the inputs
+//! are plain numbers, so it is tested on analytic branches.
 //!
 //! # Method
 //!

@@ -22,9 +22,11 @@
 //! G_λ ∉ range G_u and t₀ is not orthogonal to the null vector). The same rows with
 //! `c = 0, d = 1` fix λ: the natural-parameter Newton used for the start point.
 //! Iteration stops when the problem's [`residual_norm`](super::ContinuationProblem::residual_norm)
-//! of G is below the tolerance; it is abandoned (the step rejected) when the
-//! residual is non-finite, grows from the second iteration on, or the iteration
-//! budget runs out.
+//! of G is below the tolerance, or when from the second iteration on it stagnates
+//! (does not halve) within `floor_band` times the tolerance: the round-off floor of
+//! a stiff problem, which no step can lower. It is abandoned (the step rejected)
+//! when the residual is non-finite, grows from the second iteration on, or the
+//! iteration budget runs out.
 //!
 //! # The tangent
 //!
@@ -48,7 +50,6 @@ use super::bordered::BorderedSystem;
 use super::problem::{ContinuationProblem, InertiaInfo, Scaling};
 use super::record::Rejection;
 use super::space::{axpy, dot, Extended};
-use crate::solve::newton::FLOOR_BAND;
 
 /// The linear row `n(x) = ⟨c, x⟩ − offset` (a plain dot product with the covector
 /// c) that completes G to n + 1 equations.
@@ -104,6 +105,9 @@ pub(super) struct Curve<'p, P: ContinuationProblem + ?Sized> {
     pub scaling: Scaling,
     pub n: usize,
     pub tolerance: f64,
+    /// A residual stagnating within this factor of `tolerance` is converged (the
+    /// round-off floor, [`super::Settings::floor_band`]).
+    pub floor_band: f64,
     pub max_iterations: usize,
     pub refinement_steps: usize,
     bordered: BorderedSystem,
@@ -120,6 +124,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
             scaling,
             n,
             tolerance: settings.tolerance,
+            floor_band: settings.floor_band,
             max_iterations: settings.max_corrector_iterations,
             refinement_steps: settings.refinement_steps,
             bordered: BorderedSystem::new(n),
@@ -163,11 +168,11 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
                     residual,
                 });
             }
-            // At the round-off floor (stagnating within FLOOR_BAND of the tolerance,
-            // module doc of crate::solve::newton) the point is as converged as the
-            // arithmetic allows; above it, stagnation is divergence.
+            // At the round-off floor (stagnating within `floor_band` of the
+            // tolerance) the point is as converged as the arithmetic allows; above
+            // it, stagnation is divergence.
             if iteration >= 2
-                && residual <= FLOOR_BAND * self.tolerance
+                && residual <= self.floor_band * self.tolerance
                 && residual > 0.5 * previous
             {
                 return Ok(Correction {

@@ -3,8 +3,8 @@
 //! (1 for any sphere) and the Gauss–Bonnet ratio `∫ K dA / 4π` (1 for genus 0).
 //! `dA = J dξ¹dξ²` with `J = |a_1 × a_2|` on the parametric triangle.
 
-use super::{GeometryError, SurfacePoint};
-use crate::subdivision::LoopSurface;
+use super::LoopSurface;
+use crate::geometry::{GeometryError, SurfacePoint};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::f64::consts::PI;

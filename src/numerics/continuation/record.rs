@@ -43,8 +43,8 @@ pub enum Rejection {
     Problem { message: String },
 }
 
-impl From<crate::error::Error> for Rejection {
-    fn from(e: crate::error::Error) -> Self {
+impl From<super::problem::ProblemError> for Rejection {
+    fn from(e: super::problem::ProblemError) -> Self {
         Rejection::Problem {
             message: e.to_string(),
         }

@@ -92,8 +92,8 @@ impl From<Rejection> for SwitchFailure {
     }
 }
 
-impl From<crate::error::Error> for SwitchFailure {
-    fn from(e: crate::error::Error) -> Self {
+impl From<super::problem::ProblemError> for SwitchFailure {
+    fn from(e: super::problem::ProblemError) -> Self {
         SwitchFailure::Problem(e.into())
     }
 }

@@ -47,8 +47,8 @@
 //! on the discretized Bratu problem approaching its fold.
 
 use super::problem::ContinuationProblem;
+use super::problem::Result;
 use super::space::{axpy, dot};
-use crate::error::Result;
 
 /// A bordered operator on the factor of A currently prepared in the problem: holds
 /// `b` and `z = A⁻¹b` for any number of borders and right-hand sides.

@@ -29,7 +29,9 @@
 
 use super::curve::{Correction, Curve, Hyperplane, Node, Orientation};
 use super::detect::special_points;
-use super::problem::{AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling};
+use super::problem::{
+    AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, ProblemError, Scaling,
+};
 use super::record::{
     CountChange, Flow, Progress, RejectedStep, Rejection, SpecialKind, SpecialPoint, StateSummary,
     StopReason, Trace,
@@ -37,12 +39,24 @@ use super::record::{
 use super::space::Extended;
 use super::switch::{new_tangent, SwitchDirection, SwitchFailure};
 use super::Settings;
-use crate::error::{Error, Result};
+
+/// The result of the engine's calls.
+pub type Result<T> = std::result::Result<T, ContinuationError>;
 use std::time::Instant;
 
 /// Failures of a continuation run.
 #[derive(Debug, thiserror::Error)]
 pub enum ContinuationError {
+    /// A setting outside its range (the message has the form of every range error).
+    #[error("{field} = {value} is outside the allowed range {allowed}")]
+    Setting {
+        field: &'static str,
+        value: String,
+        allowed: &'static str,
+    },
+    /// The problem failed outside a step's correction (where it would reject the step).
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
     #[error("the start point has {found} unknowns, the problem {expected}")]
     Dimension { expected: usize, found: usize },
     #[error("the problem's arclength scaling is invalid: {problem}")]
@@ -205,7 +219,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
             .into());
         }
         if !(ds.is_finite() && ds >= self.settings.ds_min) {
-            return Err(Error::Parameter {
+            return Err(ContinuationError::Setting {
                 field: "switch_branch.ds",
                 value: ds.to_string(),
                 allowed: "finite and ≥ ds_min",

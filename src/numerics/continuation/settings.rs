@@ -1,7 +1,7 @@
 //! Tunables of the continuation engine, with their checks. Lengths (ds, tolerances
 //! in arclength) are in the problem's scaled norm ([`super::Scaling`]).
 
-use crate::error::{Error, Result};
+use super::engine::{ContinuationError, Result};
 
 /// Step control and detection.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -13,6 +13,9 @@ pub struct Settings {
     pub ds_max: f64,
     /// The corrector stops when `residual_norm(G) ≤ tolerance`.
     pub tolerance: f64,
+    /// ... or when the residual stagnates (does not halve in an iteration) below
+    /// `floor_band · tolerance`: the round-off floor of a stiff problem.
+    pub floor_band: f64,
     pub max_corrector_iterations: usize,
     /// Corrector iterations the step length is adapted to (the next ds is scaled by
     /// `target / iterations`, within [½, 2]).
@@ -80,6 +83,7 @@ impl Default for Settings {
             ds_min: 1e-8,
             ds_max: 1e-1,
             tolerance: 1e-10,
+            floor_band: 10.0,
             max_corrector_iterations: 10,
             target_iterations: 4,
             max_angle: 0.3,
@@ -99,8 +103,12 @@ impl Default for Settings {
     }
 }
 
-fn parameter(field: &'static str, value: impl ToString, allowed: &'static str) -> Error {
-    Error::Parameter {
+fn parameter(
+    field: &'static str,
+    value: impl ToString,
+    allowed: &'static str,
+) -> ContinuationError {
+    ContinuationError::Setting {
         field,
         value: value.to_string(),
         allowed,
@@ -128,6 +136,13 @@ impl Settings {
             ));
         }
         positive("continuation.tolerance", self.tolerance)?;
+        if !(self.floor_band.is_finite() && self.floor_band >= 1.0) {
+            return Err(parameter(
+                "continuation.floor_band",
+                self.floor_band,
+                "finite and ≥ 1",
+            ));
+        }
         positive("continuation.max_correction", self.max_correction)?;
         positive(
             "continuation.bifurcation_difference_step",

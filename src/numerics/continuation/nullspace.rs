@@ -19,11 +19,11 @@
 //! algebraic bifurcation equation, comes from inverse iteration with the
 //! transposed solve.
 
+use super::problem::Result;
 use super::problem::{ContinuationProblem, Spectrum};
 use super::record::NullVector;
 use super::space::{axpy, dot, norm, normalize_signed};
-use crate::error::Result;
-use crate::random::SplitMix;
+use crate::numerics::random::SplitMix;
 use nalgebra::DMatrix;
 
 /// Subspace change below which block inverse iteration stops.

@@ -1,8 +1,8 @@
 //! Sparse symmetric factorization with inertia, on faer's LDLᵀ.
 //!
-//! A symmetric matrix's upper triangle on a fixed CSC pattern — the control-point
-//! Hessian of [`crate::assembly`], or the Hessian reduced to normal displacements of
-//! [`crate::stability`] — is analysed once (fill-reducing AMD ordering, elimination tree, supernodes) and
+//! A symmetric matrix's upper triangle on a fixed CSC pattern (the control-point
+//! Hessian of `vesicle::assembly`, or the Hessian reduced to normal displacements of
+//! `vesicle::stability`) is analysed once (fill-reducing AMD ordering, elimination tree, supernodes) and
 //! factored numerically at every Newton step without pivoting: `A = L D Lᵀ` with D
 //! diagonal. Unpivoted LDLᵀ exists for the indefinite but non-singular matrices met
 //! here (a stable equilibrium under negative tension is indefinite on the full space,
@@ -11,9 +11,8 @@
 //! the signs of D are the signs of A's eigenvalues, so the factorization counts the
 //! negative eigenvalues for free ([`Inertia`]). The bordered (KKT) rows are not put
 //! into this matrix — its zero block would break unpivoted LDLᵀ — but eliminated by
-//! extra solves (see [`super::newton`]).
+//! extra solves (see `vesicle::solve`).
 
-use crate::assembly::HessianPattern;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -85,15 +84,6 @@ pub struct SymmetricFactor {
 }
 
 impl SymmetricFactor {
-    /// Symbolic analysis of the control-point Hessian's pattern.
-    pub fn new(pattern: &HessianPattern) -> Result<Self, FactorError> {
-        Self::with_pattern(
-            pattern.n_dofs(),
-            pattern.col_ptr().to_vec(),
-            pattern.row_idx().to_vec(),
-        )
-    }
-
     /// Symbolic analysis of any `n × n` upper-triangular CSC pattern: column j lists
     /// its rows in `row_idx[col_ptr[j]..col_ptr[j + 1]]`, strictly increasing, none
     /// below the diagonal, the diagonal included. For matrices that are not a

@@ -75,6 +75,7 @@ use super::problem::{ContinuationProblem, InertiaInfo};
 use super::record::{CountChange, Rejection, SpecialKind, SpecialPoint};
 use super::space::Extended;
 use super::Settings;
+use crate::numerics::roots::{self, Bracketed};
 
 /// Block inverse iterations for the Ritz values at the first point, and at every
 /// later one (warm start).
@@ -132,89 +133,39 @@ fn sample_at<P: ContinuationProblem + ?Sized>(
     })
 }
 
-struct Search {
-    lo: Sample,
-    hi: Sample,
-    iterations: usize,
-    converged: bool,
-}
-
-impl Search {
-    fn best(&self) -> &Sample {
-        if self.lo.test.abs() <= self.hi.test.abs() {
-            &self.lo
-        } else {
-            &self.hi
-        }
+impl Bracketed for Sample {
+    fn abscissa(&self) -> f64 {
+        self.sigma
+    }
+    fn value(&self) -> f64 {
+        self.test
     }
 }
 
-/// Illinois regula falsi with bisection safeguard (module doc). A secant point is
-/// kept `margin` inside the bracket: when the root sits at an end (the secant found
-/// it), the next point then lands just across it and closes the bracket.
+/// A search's bracket; an evaluation that fails (after [`evaluate_near`]'s retries)
+/// ends it unconverged.
+type Search = roots::Search<Sample, ()>;
+
+/// The Illinois search of [`crate::numerics::roots`] in σ, each point evaluated by
+/// [`evaluate_near`].
 fn search(
-    mut lo: Sample,
-    mut hi: Sample,
+    lo: Sample,
+    hi: Sample,
     max_iterations: usize,
     mut evaluate: impl FnMut(f64) -> Result<Sample, Rejection>,
     on_lo_side: impl Fn(&Sample) -> bool,
     converged: impl Fn(&Sample, &Sample) -> bool,
     margin: impl Fn(&Sample, &Sample) -> f64,
 ) -> Search {
-    let (mut f_lo, mut f_hi) = (lo.test, hi.test);
-    let mut streak = 0i32;
-    let mut widths = [hi.sigma - lo.sigma; 2];
-    let mut force_bisection = false;
-    for iteration in 1..=max_iterations {
-        let w = hi.sigma - lo.sigma;
-        let secant = !force_bisection && f_lo.is_finite() && f_hi.is_finite() && f_lo * f_hi < 0.0;
-        let sigma = if secant {
-            let m = margin(&lo, &hi).clamp(0.0, 0.5 * w);
-            (lo.sigma - f_lo * w / (f_hi - f_lo)).clamp(lo.sigma + m, hi.sigma - m)
-        } else {
-            lo.sigma + 0.5 * w
-        };
-        let Some(c) = evaluate_near(&mut evaluate, sigma, lo.sigma, hi.sigma) else {
-            return Search {
-                lo,
-                hi,
-                iterations: iteration,
-                converged: false,
-            };
-        };
-        if on_lo_side(&c) {
-            lo = c;
-            f_lo = lo.test;
-            if streak > 0 {
-                f_hi *= 0.5;
-            }
-            streak = streak.max(0) + 1;
-        } else {
-            hi = c;
-            f_hi = hi.test;
-            if streak < 0 {
-                f_lo *= 0.5;
-            }
-            streak = streak.min(0) - 1;
-        }
-        if converged(&lo, &hi) {
-            return Search {
-                lo,
-                hi,
-                iterations: iteration,
-                converged: true,
-            };
-        }
-        let width = hi.sigma - lo.sigma;
-        force_bisection = width > 0.5 * widths[0];
-        widths = [widths[1], width];
-    }
-    Search {
+    roots::illinois(
         lo,
         hi,
-        iterations: max_iterations,
-        converged: false,
-    }
+        max_iterations,
+        |sigma, lo, hi| evaluate_near(&mut evaluate, sigma, lo.sigma, hi.sigma).ok_or(()),
+        on_lo_side,
+        converged,
+        margin,
+    )
 }
 
 /// `evaluate(σ)`, retried twice at points moved by 0.1 % and 1 % of the bracket
@@ -431,7 +382,7 @@ fn locate_branch_points<P: ContinuationProblem + ?Sized>(
             &block,
             settings,
         ));
-        if !s.converged || s.hi.inertia.indicator() == Some(target) {
+        if !s.converged() || s.hi.inertia.indicator() == Some(target) {
             break;
         }
         lo = s.hi;
@@ -518,8 +469,8 @@ fn record<P: ContinuationProblem + ?Sized>(
         det_sign_after: s.hi.inertia.det_sign,
         test_function: best.test,
         lambda_error,
-        iterations: s.iterations,
-        located: s.converged,
+        iterations: s.evaluations,
+        located: s.converged(),
         null_vectors,
         u: best.x.u.clone(),
         tangent_u: best.t.u.clone(),

@@ -21,7 +21,7 @@
 //! orthogonal to everything, coupled by 0; the Ritz pairs of the invariant part
 //! then have exactly zero residual, as they should.
 
-use crate::random::SplitMix;
+use crate::numerics::random::SplitMix;
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Tunables of one Lanczos run.

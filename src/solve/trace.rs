@@ -8,9 +8,9 @@
 //! G(u, v̄) = (r + ∇S, A_f − A_f0, V − V0(v̄)),   G_λ = (0, 0, −dV0/dv̄) = (0, 0, −4πR³/3),
 //! ```
 //!
-//! with r + ∇S the stabilized force of [`crate::solve::newton`]. Every matrix operation
-//! is that solver's own (its `kkt_*` methods, the code of [`Mode::Stationary`]):
-//! `prepare` assembles the stabilized Hessian K of the Lagrangian and factors it
+//! with r + ∇S the stabilized force of [`super::stabilization`]. Every matrix
+//! operation is the solver's own [`super::kkt::KktSystem`], as Newton uses it in
+//! [`super::newton::Mode::Stationary`]: `prepare` assembles the stabilized Hessian K of the Lagrangian and factors it
 //! unshifted (continuation follows unstable branches too), `solve` eliminates the two
 //! constraint rows by the Schur complement S = C K⁻¹ Cᵀ for all k right-hand sides at
 //! once, `apply_jacobian` is the product with `[K Cᵀ; C 0]`.
@@ -33,7 +33,7 @@
 //!
 //! # Scaling and tolerance
 //!
-//! The arclength weights (see [`super::problem`]): `m_i/(A R²)` on the three
+//! The arclength weights (see [`crate::numerics::continuation::problem`]): `m_i/(A R²)` on the three
 //! coordinates of vertex i (m_i its lumped area, A the total: Σ wδx² is the mean
 //! squared displacement in units of R), `ε (R²/B)²` on γ and `ε (R³/B)²` on P with
 //! ε = [`MULTIPLIER_WEIGHT`] (the multipliers follow the shape; with ε = 1 a change of
@@ -58,29 +58,21 @@
 //! needed for thin solids: d̄ is the mean Hessian diagonal over *all* vertices, which
 //! the solid's stretching stiffness dominates for small t̄ (Y = B_s/(t̄R)²), so the
 //! fluid's penalty θd̄ is strong and the tangential force it carries at a converged
-//! state large (24 % of the force scale at t̄ = 1e-3, level 3); moving the anchor then
-//! releases that force at once, and the re-correction diverged (measured from the
-//! level-3 t̄ = 1e-3 composite at v̄ = 0.95; a corrector that halves steps that
-//! do not lower the residual diverged there too, and slowed the fluid's
-//! re-corrections beyond the iteration limit, so it was not kept). With a fixed anchor the problem stays one smooth homotopy; the
-//! penalty grows with the tangential distance from the start (its energy is each
-//! state's `Equilibrium::stabilization_energy`).
+//! state large; moving the anchor then releases that force at once, and the
+//! re-correction can diverge (validation/THIN.md). With a fixed anchor the problem
+//! stays one smooth homotopy; the penalty grows with the tangential distance from the
+//! start (its energy is each state's `Equilibrium::stabilization_energy`).
 
-use super::problem::{
-    AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling, Spectrum,
-};
-use super::{
-    Continuation, Flow, NullVector, Progress, Settings, Sign, SpecialKind, SpecialPoint,
+use super::kkt::Factored;
+use super::newton::{Equilibrium, NewtonSolver, SolveError, Timings};
+use super::stabilization::{Anchor, Stabilization};
+use crate::model::Vesicle;
+use crate::model::{lumped_areas, State, Targets};
+use crate::numerics::continuation::{
+    AcceptedState, Continuation, ContinuationError, ContinuationProblem, Flow, InertiaInfo,
+    ProblemChange, ProblemError, Progress, Scaling, Settings, Sign, SpecialPoint, Spectrum,
     SwitchDirection, Trace,
 };
-use crate::error::{Error, Result};
-use crate::io::run_file::{SpecialPointKind, SpecialPointRecord, SpecialScalars};
-use crate::model::Vesicle;
-use crate::solve::newton::{
-    lumped_areas, Anchor, Equilibrium, FixedStabilization, KktFactor, NewtonSolver, SolveError,
-    State, Targets,
-};
-use crate::stability::StabilityError;
 use nalgebra::Vector3;
 use std::cell::Cell;
 use std::rc::Rc;
@@ -107,6 +99,9 @@ pub struct TracedState<'a> {
 /// What the progress callback saw of the step being accepted: (ds, iterations).
 type StepInfo = Rc<Cell<(f64, usize)>>;
 
+/// The result of the problem's callbacks.
+type Result<T> = std::result::Result<T, ProblemError>;
+
 type OnState<'c> = dyn FnMut(&TracedState<'_>) -> Result<()> + 'c;
 
 /// The vesicle's KKT system in v̄ (module doc).
@@ -114,8 +109,8 @@ pub struct VesicleProblem<'s, 'v, 'c> {
     solver: &'s mut NewtonSolver<'v>,
     vesicle: &'v Vesicle,
     anchor: Anchor,
-    stabilization: FixedStabilization,
-    factor: Option<KktFactor>,
+    stabilization: Stabilization,
+    factor: Option<Factored>,
     /// Targets and force scale of the last residual, for `residual_norm`.
     targets: Targets,
     force_scale: f64,
@@ -124,25 +119,6 @@ pub struct VesicleProblem<'s, 'v, 'c> {
     on_state: Box<OnState<'c>>,
     /// Whether the anchor moves to every accepted state (module doc).
     reanchor: bool,
-}
-
-fn state_of(u: &[f64]) -> State {
-    let n = u.len() - 2;
-    State {
-        x: u[..n]
-            .chunks_exact(3)
-            .map(|p| Vector3::new(p[0], p[1], p[2]))
-            .collect(),
-        tension: u[n],
-        pressure: u[n + 1],
-    }
-}
-
-fn u_of(state: &State) -> Vec<f64> {
-    let mut u: Vec<f64> = state.x.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
-    u.push(state.tension);
-    u.push(state.pressure);
-    u
 }
 
 impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
@@ -155,7 +131,7 @@ impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
         on_state: Box<OnState<'c>>,
     ) -> Self {
         let vesicle = solver.vesicle();
-        let stabilization = solver.fixed_stabilization(anchor);
+        let stabilization = solver.kkt().restored(anchor);
         VesicleProblem {
             scaling: Self::scaling_at(vesicle, &anchor.x),
             stabilization,
@@ -163,10 +139,7 @@ impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
             solver,
             vesicle,
             factor: None,
-            targets: Targets {
-                fluid_area: vesicle.fluid_area_target,
-                volume: vesicle.reduced.volume_at(1.0),
-            },
+            targets: Targets::at(vesicle, 1.0),
             force_scale: 1.0,
             step_info,
             on_state,
@@ -175,10 +148,7 @@ impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
     }
 
     fn targets(&self, vbar: f64) -> Targets {
-        Targets {
-            fluid_area: self.vesicle.fluid_area_target,
-            volume: self.vesicle.reduced.volume_at(vbar),
-        }
+        Targets::at(self.vesicle, vbar)
     }
 
     /// The arclength weights at the control points x (module doc).
@@ -195,18 +165,15 @@ impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
         Scaling { u, lambda: 1.0 }
     }
 
-    fn prepared(&self) -> Result<&KktFactor> {
-        self.factor.as_ref().ok_or(Error::Parameter {
-            field: "continuation",
-            value: "solve before prepare".into(),
-            allowed: "prepare first",
-        })
+    fn prepared(&self) -> Result<Factored> {
+        self.factor
+            .ok_or_else(|| "the Jacobian was used before it was prepared".into())
     }
 
     /// Solves with the symmetric KKT matrix J (module doc).
     fn solve_symmetric(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
-        let factor = *self.prepared()?;
-        Ok(self.solver.kkt_solve(&factor, rhs, k)?)
+        let factor = self.prepared()?;
+        Ok(self.solver.kkt().solve(&factor, rhs, k)?)
     }
 
     /// Negates the P entry of every column: the D of the module doc.
@@ -225,23 +192,47 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
 
     fn residual(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
         let targets = self.targets(lambda);
-        let (_, scale) = self
+        let n = out.len() - 2;
+        let degenerate = SolveError::Degenerate {
+            iteration: 0,
+            residual: f64::NAN,
+        };
+        let (record, merit) = self
             .solver
-            .kkt_residual(&state_of(u), &targets, &self.stabilization, out)
-            .ok_or(SolveError::Degenerate {
-                iteration: 0,
-                residual: f64::NAN,
-            })?;
+            .kkt()
+            .evaluate(
+                &State::from_unknowns(u),
+                &targets,
+                &self.stabilization,
+                Some(&mut out[..n]),
+                &mut Timings::default(),
+            )
+            .ok_or(degenerate.clone())?;
+        if !record.residual.is_finite() {
+            return Err(degenerate.into());
+        }
+        [out[n], out[n + 1]] = merit.constraints(&targets);
         self.targets = targets;
-        self.force_scale = scale;
+        self.force_scale = merit.scale;
         Ok(())
     }
 
     fn prepare(&mut self, u: &[f64], lambda: f64) -> Result<InertiaInfo> {
         self.factor = None;
-        let f =
-            self.solver
-                .kkt_prepare(&state_of(u), &self.targets(lambda), &self.stabilization)?;
+        let state = State::from_unknowns(u);
+        let targets = self.targets(lambda);
+        let timings = &mut Timings::default();
+        let kkt = self.solver.kkt();
+        if !kkt.assemble(&state, timings) {
+            return Err(SolveError::DegenerateStart.into());
+        }
+        kkt.load(&state, &targets, &self.stabilization);
+        let f = kkt
+            .factor(&self.stabilization, 0.0, timings)
+            .map_err(|source| SolveError::Factor {
+                iteration: 0,
+                source,
+            })?;
         self.factor = Some(f);
         Ok(InertiaInfo {
             n_neg: Some(f.reduced_negative),
@@ -265,7 +256,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         self.prepared()?;
         let mut dv = v.to_vec();
         self.flip_pressure(&mut dv, 1);
-        self.solver.kkt_apply(&dv, out);
+        self.solver.kkt().apply(&dv, out);
         Ok(())
     }
 
@@ -289,9 +280,9 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
     }
 
     fn stability(&mut self, u: &[f64], _vbar: f64, k: usize) -> Result<Option<Spectrum>> {
-        let state = state_of(u);
-        let stability = self.solver.stability_mut();
-        let stability_error = |e: StabilityError| Error::from(SolveError::Stability(e));
+        let state = State::from_unknowns(u);
+        let stability = self.solver.stability();
+        let stability_error = SolveError::Stability;
         if k == 0 {
             let n_neg = stability.count_negative(&state).map_err(stability_error)?;
             return Ok(Some(Spectrum {
@@ -326,7 +317,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         } else {
             self.step_info.get()
         };
-        let state = state_of(accepted.u);
+        let state = State::from_unknowns(accepted.u);
         let targets = self.targets(accepted.lambda);
         let stabilized = accepted.inertia.n_neg.unwrap_or(0);
         let equilibrium = self.solver.equilibrium_at(
@@ -354,7 +345,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
             x: equilibrium.state.x,
             ..self.anchor.clone()
         };
-        self.stabilization = self.solver.fixed_stabilization(&self.anchor);
+        self.stabilization = self.solver.kkt().restored(&self.anchor);
         self.scaling = Self::scaling_at(self.vesicle, &self.anchor.x);
         Ok(ProblemChange::Changed)
     }
@@ -395,7 +386,7 @@ pub fn trace_vesicle<'c>(
     reanchor: bool,
     on_state: impl FnMut(&TracedState<'_>) -> Result<()> + 'c,
     mut progress: impl FnMut(&Progress) -> Flow,
-) -> Result<Trace> {
+) -> std::result::Result<Trace, ContinuationError> {
     let step_info: StepInfo = Rc::new(Cell::new((0.0, 0)));
     let start_anchor = match &departure {
         Departure::State { start, .. } => &start.anchor,
@@ -424,7 +415,7 @@ pub fn trace_vesicle<'c>(
             start,
             vbar0,
             direction,
-        } => continuation.trace(&u_of(&start.state), vbar0, direction, progress),
+        } => continuation.trace(&State::unknowns(&start.state), vbar0, direction, progress),
         Departure::BranchPoint {
             point,
             direction,
@@ -432,93 +423,5 @@ pub fn trace_vesicle<'c>(
             ds,
             ..
         } => continuation.switch_branch(point, direction, side, ds, progress),
-    }
-}
-
-/// The run file's record of a point located along a vesicle trace (reduced units),
-/// with `anchor` the stabilization in force when it was located and `state_before`
-/// the stored state before it.
-pub fn special_record(
-    vesicle: &Vesicle,
-    point: &SpecialPoint,
-    anchor: &Anchor,
-    state_before: usize,
-) -> SpecialPointRecord {
-    let state = state_of(&point.u);
-    let e = vesicle.energies(&state.x);
-    let r = &vesicle.reduced;
-    let tension = r.tension(state.tension);
-    SpecialPointRecord {
-        scalars: SpecialScalars {
-            kind: match point.kind {
-                SpecialKind::Fold => SpecialPointKind::Fold,
-                SpecialKind::BranchPoint => SpecialPointKind::BranchPoint,
-            },
-            step: point.step,
-            state_before,
-            vbar: point.lambda,
-            energy: r.energy(e.bending + e.strain),
-            bending: r.energy(e.bending),
-            strain: r.energy(e.strain),
-            tension,
-            strain_tension: vesicle.parameters.strain_tension(tension),
-            pressure: r.pressure(state.pressure),
-            n_neg_before: point.n_neg_before,
-            n_neg_after: point.n_neg_after,
-            located: point.located,
-            vbar_error: point.lambda_error,
-            eigenvalue: point
-                .test_function
-                .is_finite()
-                .then_some(point.test_function),
-        },
-        state,
-        anchor: anchor.clone(),
-        tangent: point.tangent_u.clone(),
-        tangent_vbar: point.tangent_lambda,
-        null_vectors: point
-            .null_vectors
-            .iter()
-            .map(|v| v.vector.clone())
-            .collect(),
-        null_eigenvalues: point.null_vectors.iter().map(|v| v.rayleigh).collect(),
-        null_residuals: point.null_vectors.iter().map(|v| v.residual).collect(),
-    }
-}
-
-/// The engine's point back from its run-file record, to leave it by
-/// [`Departure::BranchPoint`].
-pub fn special_point_of(record: &SpecialPointRecord) -> SpecialPoint {
-    let s = &record.scalars;
-    SpecialPoint {
-        kind: match s.kind {
-            SpecialPointKind::Fold => SpecialKind::Fold,
-            _ => SpecialKind::BranchPoint,
-        },
-        step: s.step,
-        lambda: s.vbar,
-        arclength: 0.0,
-        n_neg_before: s.n_neg_before,
-        n_neg_after: s.n_neg_after,
-        det_sign_before: None,
-        det_sign_after: None,
-        test_function: s.eigenvalue.unwrap_or(f64::NAN),
-        lambda_error: s.vbar_error,
-        iterations: 0,
-        located: s.located,
-        null_vectors: record
-            .null_vectors
-            .iter()
-            .zip(&record.null_eigenvalues)
-            .zip(&record.null_residuals)
-            .map(|((v, &rayleigh), &residual)| NullVector {
-                vector: v.clone(),
-                residual,
-                rayleigh,
-            })
-            .collect(),
-        u: u_of(&record.state),
-        tangent_u: record.tangent.clone(),
-        tangent_lambda: record.tangent_vbar,
     }
 }

@@ -20,9 +20,9 @@
 //! gives [`bratu_fold`]. Central differences have an error expansion in even powers
 //! of h, so Richardson extrapolation of two meshes' folds approaches λ* at O(h⁴).
 
+use super::problem::Result;
 use super::problem::{ContinuationProblem, InertiaInfo, Scaling, Spectrum};
-use crate::error::Result;
-use crate::solve::{FactorError, SymmetricFactor};
+use crate::numerics::linear::{FactorError, SymmetricFactor};
 use nalgebra::{DMatrix, DMatrixViewMut};
 
 /// A small system with a dense, symmetric Jacobian.

@@ -17,9 +17,10 @@
 //! - [`nullspace`]: null vectors by (block) inverse iteration on the factor;
 //! - [`switch`]: the algebraic bifurcation equation and branch switching;
 //! - [`record`]: the trace and its JSON summary;
-//! - [`samples`]: small analytic problems with known answers, for the tests;
-//! - [`vesicle`]: the vesicle's Newton-KKT system as a problem, traced in v̄;
-//! - [`crossing`]: after tracing, where the energies of two branches cross in v̄.
+//! - [`samples`]: small analytic problems with known answers, for the tests.
+//!
+//! The vesicle's Newton-KKT system as such a problem is `vesicle::solve::trace`;
+//! where the energies of two traced branches cross is `vesicle::analysis::crossing`.
 //!
 //! Typical use: build a [`Continuation`] on the problem with [`Settings`], call
 //! [`Continuation::trace`] from a solution, read the [`Trace`]'s folds and branch
@@ -27,7 +28,6 @@
 //! the new branch.
 
 pub mod bordered;
-pub mod crossing;
 pub mod curve;
 pub mod detect;
 pub mod engine;
@@ -38,11 +38,10 @@ pub mod samples;
 pub mod settings;
 pub mod space;
 pub mod switch;
-pub mod vesicle;
 
-pub use engine::{Continuation, ContinuationError, Sign};
+pub use engine::{Continuation, ContinuationError, Result, Sign};
 pub use problem::{
-    AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, Scaling, Spectrum,
+    AcceptedState, ContinuationProblem, InertiaInfo, ProblemChange, ProblemError, Scaling, Spectrum,
 };
 pub use record::{
     CountChange, Flow, NullVector, Progress, RejectedStep, Rejection, SpecialKind, SpecialPoint,

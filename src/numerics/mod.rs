@@ -1,0 +1,16 @@
+//! Domain-free numerics: nothing here knows of vesicles, meshes or energies.
+//!
+//! - [`random`]: a seeded random source for reproducible checks and start vectors;
+//! - [`linear`]: sparse symmetric LDLᵀ factorization with inertia (faer);
+//! - [`lanczos`]: thick-restart Lanczos for the extreme eigenvalues of an operator
+//!   self-adjoint in a diagonal inner product;
+//! - [`roots`]: bracketed scalar root finding (Illinois regula falsi);
+//! - [`continuation`]: pseudo-arclength continuation of `G(u, λ) = 0` with fold and
+//!   branch-point detection and branch switching, on any problem that can factor
+//!   its Jacobian.
+
+pub mod continuation;
+pub mod lanczos;
+pub mod linear;
+pub mod random;
+pub mod roots;
