@@ -72,7 +72,7 @@
 //! would depend on the mesh and the state (0.01 … 2 above) and hide weak
 //! instabilities.
 //!
-//! # Shift-invert Lanczos on the constraint subspace (`lanczos.rs`)
+//! # Shift-invert Lanczos on the constraint subspace ([`crate::numerics::lanczos`])
 //! With A = H_T − σM_T factored (unpivoted LDLᵀ, the inertia for free) and the m
 //! constraints as B = Cᵀ M_T (C M-orthonormal), the operator
 //!
@@ -116,22 +116,8 @@
 //! level 4 for the oblate's pair) says how close to a bifurcation the continuum's
 //! sign is undecided.
 //!
-//! # The fluid oblate is a saddle near the sphere
-//! For v̄ → 1 the shape lies in the 5-dimensional space of l = 2 deformations, on
-//! the sphere of amplitudes that fixes v̄; there the bending energy is, to leading
-//! order, the cubic SO(3) invariant of the amplitude tensor, minimal at the prolate
-//! and maximal at the oblate. At the oblate, the two m = ±1 directions are
-//! rotations of its axis (deflated) and the two m = ±2 directions descend: the
-//! oblate has a pair of unstable ellipsoidal modes. Measured here: n_neg = 2 on the
-//! oblate branch for v̄ > v̄_c, the pair of azimuthal order 2 (tests/stability.rs),
-//! and n_neg = 0 below; λ̄ of the pair crosses zero at v̄_c ≈ 0.750 (levels 3 and 4:
-//! λ̄ = 0.577, 0.0075, −0.530 and 0.588, −0.0062, −0.567 at v̄ = 0.74, 0.75, 0.76).
-//!
-//! # Cost
-//! Per analysis: one Hessian assembly, one LDLᵀ of the reduced matrix (n ≈ number
-//! of vertices on a fluid) per shift (2–4 per `lowest`), and one sparse solve per
-//! Lanczos step (30–80 for k = 6). Measured (2 shared cores): level 3 (642
-//! vertices) 0.04–0.17 s, level 4 (2,562) 0.43 s for `lowest(k = 6)`.
+//! Measurements (the oblate's unstable pair near the sphere, cost per analysis) are
+//! in validation/STABILITY.md.
 //!
 //! # Condition estimate (`condition.rs`)
 //! κ = λ_max/min|λ| of the same pencil, λ_max by Lanczos on the unshifted operator
