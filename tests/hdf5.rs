@@ -79,7 +79,7 @@ fn record(v: &Vesicle, sampler: &SurfaceSampler, k: usize) -> StateRecord {
     if k >= 1 {
         record.extra_scalars = vec![
             ("lowest_eigenvalue".into(), Scalar::Float(-0.25 * kf)),
-            ("class".into(), Scalar::Int(3 + k as i64)),
+            ("class_code".into(), Scalar::Int(3 + k as i64)),
         ];
         record.extra_arrays = vec![Array {
             name: "eigenvalues".into(),
@@ -117,7 +117,7 @@ fn write_round_trip(dir: &Path) -> (PathBuf, RunHeader, RunMesh, State, Vec<Stat
     // A state without the columns that exist now is refused before anything is written.
     let err = writer.append_state(&record(&v, &sampler, 0)).unwrap_err();
     assert!(
-        matches!(&err, Error::RunFile(RunFileError::MissingScalar { name, .. }) if name == "lowest_eigenvalue" || name == "class"),
+        matches!(&err, Error::RunFile(RunFileError::MissingScalar { name, .. }) if name == "lowest_eigenvalue" || name == "class_code"),
         "{err}"
     );
     assert_eq!(writer.n_states(), 3);
@@ -176,8 +176,11 @@ fn run_file_round_trip_is_bitwise() {
         column("n_neg").values,
         vec![Scalar::Int(0), Scalar::Int(1), Scalar::Int(2)]
     );
-    assert_eq!(column("class").first_state, 1);
-    assert_eq!(column("class").values, vec![Scalar::Int(4), Scalar::Int(5)]);
+    assert_eq!(column("class_code").first_state, 1);
+    assert_eq!(
+        column("class_code").values,
+        vec![Scalar::Int(4), Scalar::Int(5)]
+    );
     for name in StateScalars::NAMES {
         assert_eq!(column(name).values.len(), 3, "{name}");
     }
@@ -201,7 +204,12 @@ fn check_sidecar(run: &RunFile, path: &Path, n_states: usize) {
     assert_eq!(text.matches("<Grid Name=\"state ").count(), n_states);
     let name = path.file_name().unwrap().to_str().unwrap();
     let mut items = 0;
-    for chunk in text.split("<DataItem ").skip(1) {
+    // The arrays (the scalars are inline XML).
+    for chunk in text
+        .split("<DataItem ")
+        .skip(1)
+        .filter(|c| c.contains("Format=\"HDF\""))
+    {
         let dims: Vec<usize> = chunk
             .split("Dimensions=\"")
             .nth(1)
@@ -215,7 +223,8 @@ fn check_sidecar(run: &RunFile, path: &Path, n_states: usize) {
         assert_eq!(run.dataset_shape(dataset), Some(dims), "{target}");
         items += 1;
     }
-    assert_eq!(items, 6 * n_states);
+    // Topology, geometry, 3 vector, 3 scalar point fields, the solid mask.
+    assert_eq!(items, 9 * n_states);
 }
 
 /// Python's `float.hex()` back to the f64 it came from.
@@ -273,7 +282,7 @@ fn check_with_h5py(path: &Path, records: &[StateRecord]) {
     );
     let py: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(py["attrs"]["format"], "vesicle-run");
-    assert_eq!(py["attrs"]["format_version"], 1);
+    assert_eq!(py["attrs"]["format_version"], 2);
     assert_eq!(py["attrs"]["complete"], 1);
     assert_eq!(py["attrs"]["n_states"], 3);
     assert_eq!(
@@ -291,7 +300,8 @@ fn check_with_h5py(path: &Path, records: &[StateRecord]) {
         );
         assert_eq!(hex_array(&arrays["H"]), r.surface.mean_curvature);
         assert_eq!(hex_array(&arrays["K"]), r.surface.gaussian_curvature);
-        assert_eq!(hex_array(&arrays["strain"]), r.surface.strain);
+        assert_eq!(hex_array(&arrays["strain_norm"]), r.surface.strain);
+        assert_eq!(hex_array(&arrays["normals"]), flat(&r.surface.normals));
         assert_eq!(arrays["surface_points"]["shape"][1], 3);
         let attr = |n: &str| from_hex(s["attrs"][n].as_str().unwrap());
         assert_eq!(attr("gamma"), r.state.tension);
@@ -302,7 +312,7 @@ fn check_with_h5py(path: &Path, records: &[StateRecord]) {
         let energy = &py["branch"]["energy"]["values"][k];
         assert_eq!(from_hex(energy.as_str().unwrap()), r.scalars.energy);
     }
-    assert_eq!(py["branch"]["class"]["first_state"], 1);
+    assert_eq!(py["branch"]["class_code"]["first_state"], 1);
     assert!(py["filters"]
         .as_array()
         .unwrap()
@@ -522,7 +532,7 @@ fn bad_run_files_and_outputs_are_reported() {
     }
     fails_with(
         &["solve", "--init", arg(&future), "--vbar", "0.9"],
-        &["future.h5", "format version 99", "version 1"],
+        &["future.h5", "format version 99", "versions 1 to 2"],
     );
     fails_with(
         &["solve", "--init", &format!("{r}:99"), "--vbar", "0.9"],
@@ -651,4 +661,495 @@ fn the_membrane_rule_is_stored_and_older_files_read_as_full() {
             && err.contains("full, reduced"),
         "{err}"
     );
+}
+
+// ------------------------------------------------------------------ readers and meaning
+
+/// Every dataset of the file has `units` and `description`; every attribute name (other
+/// than those two) has its entry `/quantities/<name>` with both. Returns how many
+/// datasets and attribute names were checked.
+fn check_described(path: &Path) -> (usize, usize) {
+    use hdf5_metno as h5;
+    fn text(loc: &h5::Location, name: &str) -> Option<String> {
+        let value: h5::types::VarLenUnicode = loc.attr(name).ok()?.read_scalar().ok()?;
+        Some(value.as_str().to_string())
+    }
+    fn walk(group: &h5::Group, at: &str, datasets: &mut Vec<String>, attrs: &mut Vec<String>) {
+        attrs.extend(group.attr_names().unwrap());
+        for name in group.member_names().unwrap() {
+            let path = format!("{at}/{name}");
+            if let Ok(g) = group.group(&name) {
+                walk(&g, &path, datasets, attrs);
+            } else {
+                let ds = group.dataset(&name).unwrap();
+                for key in ["units", "description"] {
+                    let value = text(&ds, key).unwrap_or_default();
+                    assert!(!value.is_empty(), "{path} has no `{key}`");
+                }
+                attrs.extend(
+                    ds.attr_names()
+                        .unwrap()
+                        .into_iter()
+                        .filter(|n| n != "units" && n != "description"),
+                );
+                datasets.push(path);
+            }
+        }
+    }
+    let file = h5::File::open(path).unwrap();
+    let (mut datasets, mut attrs) = (Vec::new(), Vec::new());
+    walk(&file, "", &mut datasets, &mut attrs);
+    attrs.sort();
+    attrs.dedup();
+    let quantities = file.group("quantities").unwrap();
+    for name in &attrs {
+        let entry = quantities
+            .dataset(name)
+            .unwrap_or_else(|_| panic!("attribute `{name}` has no /quantities/{name}"));
+        assert!(
+            text(&entry, "units").is_some_and(|u| !u.is_empty()),
+            "{name}"
+        );
+        assert!(text(&entry, "description").is_some(), "{name}");
+    }
+    (datasets.len(), attrs.len())
+}
+
+#[test]
+fn every_dataset_and_attribute_says_its_units_and_meaning() {
+    let dir = scratch_dir("described");
+    let (path, _, _, _, records) = write_round_trip(&dir);
+    let (datasets, attrs) = check_described(&path);
+    // 8 of /mesh, 1 of /start, 3 × 10 state arrays (+ 2 eigenvalues), 1 per branch
+    // column, the /quantities entries themselves.
+    assert!(
+        datasets > 60 && attrs > 40,
+        "{datasets} datasets, {attrs} attributes"
+    );
+    // The units are those of docs/conventions.md.
+    let file = hdf5_metno::File::open(&path).unwrap();
+    let units = |ds: &str| -> String {
+        let v: hdf5_metno::types::VarLenUnicode = file
+            .dataset(ds)
+            .unwrap()
+            .attr("units")
+            .unwrap()
+            .read_scalar()
+            .unwrap();
+        v.as_str().to_string()
+    };
+    assert_eq!(units("branch/energy"), "8πB_f");
+    assert_eq!(units("branch/tension"), "B_f/R^2");
+    assert_eq!(units("quantities/strain"), "8πB_f");
+    assert_eq!(units("states/000000/strain_norm"), "1");
+    assert_eq!(units("states/000000/H"), "1/mesh unit");
+    // A dataset nobody described is refused, naming it (and nothing is half-written).
+    drop(file);
+    let v = composite();
+    let sampler = SurfaceSampler::new(&v).unwrap();
+    let mut writer = RunWriter::append(&path).unwrap();
+    let mut r = record(&v, &sampler, 3);
+    r.extra_arrays.push(Array {
+        name: "undocumented_field".into(),
+        shape: vec![1],
+        data: vec![1.0],
+    });
+    let err = writer.append_state(&r).unwrap_err().to_string();
+    assert!(
+        err.contains("undocumented_field") && err.contains("meaning.rs"),
+        "{err}"
+    );
+    drop(writer);
+    assert_eq!(RunFile::open(&path).unwrap().n_states(), records.len());
+}
+
+#[test]
+fn surface_points_begin_with_the_limit_points_to_rounding() {
+    let dir = scratch_dir("limit-points");
+    let (path, ..) = write_round_trip(&dir);
+    let run = RunFile::open(&path).unwrap();
+    let s = run.state(2).unwrap();
+    let n = s.limit_points.len();
+    let mut differ = 0;
+    for (i, (a, b)) in s.surface.positions[..n]
+        .iter()
+        .zip(&s.limit_points)
+        .enumerate()
+    {
+        // At the 12 valence-5 vertices the two are the same formula, bit for bit;
+        // elsewhere patch evaluation and the limit mask round differently.
+        if i < 12 {
+            assert_eq!(a, b, "vertex {i}");
+        }
+        assert!(
+            (a - b).norm() <= 8.0 * f64::EPSILON * b.norm(),
+            "vertex {i}"
+        );
+        differ += usize::from(a != b);
+    }
+    assert!(
+        differ > 0,
+        "no difference: the doc would say they are equal"
+    );
+}
+
+#[test]
+fn format_1_files_are_read_and_said_so() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let old = data.join("solve-format1.h5");
+    let run = RunFile::open(&old).unwrap();
+    assert_eq!(run.format_version(), 1);
+    assert!(run.migration().unwrap().contains("format version 1"));
+    assert_eq!(run.n_states(), 2);
+    let s = run.state(1).unwrap();
+    // The strain norm of a format-1 state is its dataset `strain`.
+    assert_eq!(s.surface.strain, run.field(1, "strain").unwrap().data);
+    assert!(s.surface.strain.iter().any(|&e| e > 0.0));
+    assert!(s.surface.normals.is_empty());
+    assert_eq!(run.init_run().unwrap(), None);
+    assert!(run.trace_segments().unwrap().is_empty());
+    drop(run);
+    // Read, but not appended to: the file would mix two layouts.
+    let err = RunWriter::append(&old).err().unwrap().to_string();
+    assert!(
+        err.contains("format version 1") && err.contains("--init"),
+        "{err}"
+    );
+    // `info` says so; a traced format-1 file lists its points and states.
+    let info = json(&["info", arg(&data.join("trace-format1.h5")), "--json"]);
+    assert_eq!(info["format_version"], 1);
+    assert!(info["migration"]
+        .as_str()
+        .unwrap()
+        .contains("format version 1"));
+    assert_eq!(info["states"]["count"], 4);
+    assert_eq!(info["states"]["xdmf_time"], "state index");
+    // An exact restart from a format-1 state: no Newton step, the same energy bits.
+    let dir = scratch_dir("format-1");
+    let out = dir.join("restart.h5");
+    let init = format!("{}:1", arg(&old));
+    let summary = json(&[
+        "solve",
+        "--init",
+        &init,
+        "--vbar",
+        "0.95",
+        "-o",
+        arg(&out),
+        "--json",
+    ]);
+    assert_eq!(number(&summary, "iterations"), 0.0, "{summary}");
+    assert_eq!(number(&summary, "energy"), s.scalars.energy);
+    let restarted = RunFile::open(&out).unwrap();
+    assert_eq!(restarted.format_version(), 2);
+    assert_eq!(restarted.state(0).unwrap().state, s.state);
+    let (from, k) = restarted.init_run().unwrap().unwrap();
+    assert_eq!(
+        (from.canonicalize().unwrap(), k),
+        (old.canonicalize().unwrap(), 1)
+    );
+}
+
+/// Runs tests/read_xdmf.py with `program` (python3 or pvpython) for `reader`; `None`
+/// (with a message) when the program or the reader's package is missing outside CI.
+fn read_xdmf(program: &str, reader: &str, xdmf: &Path, probe: &str) -> Option<Value> {
+    let available = Command::new(program)
+        .args(["-c", probe])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !available {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run the {reader} check (.ci/setup installs it)"
+        );
+        eprintln!("SKIPPED the {reader} check: `{program} -c '{probe}'` fails (run .ci/setup)");
+        return None;
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_xdmf.py");
+    let out = Command::new(program)
+        .arg(script)
+        .arg(reader)
+        .arg(xdmf)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{reader}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(serde_json::from_str(text.lines().last().unwrap()).unwrap())
+}
+
+fn hexes(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| from_hex(x.as_str().unwrap()))
+        .collect()
+}
+
+#[test]
+fn the_sidecar_reads_right_in_meshio_and_paraview() {
+    let dir = scratch_dir("readers");
+    let (path, _, _, _, records) = write_round_trip(&dir);
+    let xdmf = xdmf_path(&path);
+    let origin = flat(&records[0].surface.positions);
+    if let Some(m) = read_xdmf("python3", "meshio", &xdmf, "import meshio") {
+        let steps = m["steps"].as_array().unwrap();
+        assert_eq!(steps.len(), records.len());
+        for (k, (step, r)) in steps.iter().zip(&records).enumerate() {
+            let want = flat(&r.surface.positions);
+            // meshio keeps state 0's points for every step ...
+            assert_eq!(hexes(&step["points"]), origin);
+            // ... so the state's own are `position`, bit for bit, and displacement
+            // from state 0 gives them to rounding.
+            assert_eq!(hexes(&step["arrays"]["position"]), want);
+            let moved: Vec<f64> = origin
+                .iter()
+                .zip(hexes(&step["arrays"]["displacement"]))
+                .map(|(o, d)| o + d)
+                .collect();
+            for (a, b) in moved.iter().zip(&want) {
+                assert!((a - b).abs() <= 4.0 * f64::EPSILON * b.abs().max(1.0));
+            }
+            assert_eq!(hexes(&step["arrays"]["Normals"]), flat(&r.surface.normals));
+            // v̄ decreases over the made-up states: time = state index (xdmf.rs).
+            assert_eq!(from_hex(step["time"].as_str().unwrap()), k as f64);
+        }
+    }
+    let probe = "import paraview.simple";
+    if let Some(p) = read_xdmf("pvpython", "paraview", &xdmf, probe) {
+        let steps = p["steps"].as_array().unwrap();
+        assert_eq!(steps.len(), records.len());
+        for step in steps {
+            // ParaView sorts the steps by time: match them by v̄.
+            let field = &step["field"];
+            let vbar = from_hex(field["vbar"].as_str().unwrap());
+            let k = records
+                .iter()
+                .position(|r| r.scalars.vbar == vbar)
+                .unwrap_or_else(|| panic!("no state has v̄ = {vbar}"));
+            let r = &records[k];
+            assert_eq!(from_hex(step["time"].as_str().unwrap()), k as f64);
+            assert_eq!(hexes(&step["points"]), flat(&r.surface.positions));
+            assert_eq!(hexes(&step["arrays"]["Normals"]), flat(&r.surface.normals));
+            let scalar = |name: &str| from_hex(field[name].as_str().unwrap());
+            assert_eq!(scalar("energy"), r.scalars.energy);
+            assert_eq!(scalar("bending"), r.scalars.bending);
+            assert_eq!(scalar("strain"), r.scalars.strain);
+            assert_eq!(scalar("tension"), r.scalars.tension);
+            assert_eq!(Some(scalar("strain_tension")), r.scalars.strain_tension);
+            assert_eq!(scalar("pressure"), r.scalars.pressure);
+            assert_eq!(scalar("n_neg"), r.scalars.n_neg as f64);
+            assert_eq!(scalar("stable"), f64::from(u8::from(r.scalars.stable)));
+            let arrays = step["point_arrays"].as_array().unwrap();
+            for name in ["mean_curvature_H", "gaussian_curvature_K", "strain_norm"] {
+                assert!(arrays.iter().any(|a| a == name), "{name} in {arrays:?}");
+            }
+        }
+    }
+}
+
+/// A traced fluid run of three states in `dir/t.h5`, started from a copy of the
+/// format-1 trace fixture at `dir/src.h5`.
+fn short_trace(dir: &Path) -> PathBuf {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let source = dir.join("src.h5");
+    std::fs::copy(data.join("trace-format1.h5"), &source).unwrap();
+    let out = dir.join("t.h5");
+    let from = format!("{}:3", arg(&source));
+    let mut command = sweep_command(&[
+        "trace",
+        "--from",
+        &from,
+        "--steps",
+        "2",
+        "--ds",
+        "0.03",
+        "--ds-max",
+        "0.05",
+        "--out",
+        arg(&out),
+        "--json",
+    ]);
+    let result = command.output().unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    out
+}
+
+#[test]
+fn a_trace_keeps_its_settings_arclength_and_where_it_started() {
+    let base = scratch_dir("provenance");
+    let dir1 = base.join("one");
+    std::fs::create_dir_all(&dir1).unwrap();
+    let out = short_trace(&dir1);
+    let run = RunFile::open(&out).unwrap();
+    let s = run.branch_column("arclength").unwrap();
+    assert_eq!(s.len(), 3);
+    assert_eq!(s[0], 0.0);
+    assert!(s.windows(2).all(|w| w[1] > w[0]), "{s:?}");
+    let segments = run.trace_segments().unwrap();
+    assert_eq!(segments.len(), 1);
+    let g = &segments[0];
+    assert_eq!(
+        (g.first_state, g.ds, g.ds_max, g.max_steps),
+        (0, 0.03, 0.05, Some(2))
+    );
+    assert!(!g.resumed && g.command_line.contains("--ds 0.03"), "{g:?}");
+    let settings: Value = serde_json::from_str(&g.settings).unwrap();
+    assert_eq!(settings["ds_max"], 0.05);
+    drop(run);
+    check_described(&out);
+
+    // Resumed: a second segment, the arclength goes on growing.
+    let mut resume = sweep_command(&[
+        "trace",
+        "--steps",
+        "1",
+        "--out",
+        arg(&out),
+        "--resume",
+        "--json",
+    ]);
+    let result = resume.output().unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let run = RunFile::open(&out).unwrap();
+    let s = run.branch_column("arclength").unwrap();
+    assert_eq!(s.len(), 4);
+    assert!(s.windows(2).all(|w| w[1] > w[0]), "{s:?}");
+    let segments = run.trace_segments().unwrap();
+    assert_eq!(segments.len(), 2);
+    assert!(segments[1].resumed && segments[1].first_state == 3);
+    drop(run);
+    // The sidecar's time is the arclength.
+    let sidecar = std::fs::read_to_string(xdmf_path(&out)).unwrap();
+    assert!(sidecar.contains("<Information Name=\"time\" Value=\"arclength\"/>"));
+
+    // The start's run file is found after the run alone moves (absolute path) ...
+    let alone = base.join("alone.h5");
+    std::fs::copy(&out, &alone).unwrap();
+    let (found, k) = RunFile::open(&alone).unwrap().init_run().unwrap().unwrap();
+    assert_eq!(k, 3);
+    assert_eq!(
+        found.canonicalize().unwrap(),
+        dir1.join("src.h5").canonicalize().unwrap()
+    );
+    // ... and after the directory holding both moves (relative path).
+    let dir2 = base.join("two");
+    std::fs::rename(&dir1, &dir2).unwrap();
+    let moved = dir2.join("t.h5");
+    let (found, _) = RunFile::open(&moved).unwrap().init_run().unwrap().unwrap();
+    assert_eq!(found, dir2.join("src.h5"));
+    assert!(found.is_file());
+    let segment_from = RunFile::open(&moved).unwrap().trace_segments().unwrap()[0]
+        .from_run
+        .clone()
+        .unwrap();
+    assert_eq!(segment_from, dir2.join("src.h5"));
+
+    // `info` tells it in a few lines, and as JSON.
+    let info = json(&["info", arg(&moved), "--json"]);
+    assert_eq!(info["format_version"], 2);
+    assert_eq!(info["migration"], Value::Null);
+    assert_eq!(info["complete"], true);
+    assert_eq!(info["states"]["count"], 4);
+    assert_eq!(info["states"]["xdmf_time"], "arclength");
+    assert_eq!(info["recipe"]["init_run_found"], true);
+    assert_eq!(info["trace_segments"].as_array().unwrap().len(), 2);
+    assert_eq!(info["trace_segments"][0]["ds"], 0.03);
+    let human = common::cli::stdout(&vesicle(&["info", arg(&moved)]));
+    assert!(human.lines().count() < 45, "{human}");
+    assert!(human.contains("complete run"), "{human}");
+
+    // The example script of docs/ runs on it and draws its figure.
+    let has_packages = Command::new("python3")
+        .args(["-c", "import h5py, pandas, matplotlib, meshio"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_packages {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run docs/examples/read_run.py (.ci/setup installs its packages)"
+        );
+        eprintln!("SKIPPED docs/examples/read_run.py: h5py, pandas, matplotlib or meshio missing");
+        return;
+    }
+    let figure = dir2.join("figure.png");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/examples/read_run.py");
+    let result = Command::new("python3")
+        .arg(script)
+        .arg(&moved)
+        .args(["--state", "2", "-o"])
+        .arg(&figure)
+        .output()
+        .unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let png = std::fs::read(&figure).unwrap();
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 20_000,
+        "{} bytes",
+        png.len()
+    );
+}
+
+#[test]
+fn reports_summarize_long_series_and_plots_say_what_they_drop() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let dir = scratch_dir("reports");
+    let init = format!("{}:0", arg(&data.join("solve-format1.h5")));
+    let args = ["solve", "--init", &init, "--vbar", "0.97"];
+    let human = common::cli::stdout(&vesicle(&args));
+    let line = human
+        .lines()
+        .find(|l| l.trim_start().starts_with("residual_history"))
+        .unwrap();
+    assert!(
+        line.contains("first=") && line.contains("last=") && line.contains("count="),
+        "{line}"
+    );
+    let history = json(&[&args[..], &["--json"]].concat())["residual_history"]
+        .as_array()
+        .unwrap()
+        .len();
+    assert!(history > 3, "{history}");
+    let verbose = common::cli::stdout(&vesicle(&[&args[..], &["--verbose"]].concat()));
+    let line = verbose
+        .lines()
+        .find(|l| l.trim_start().starts_with("residual_history"))
+        .unwrap();
+    assert_eq!(line.split_whitespace().count(), history + 1, "{line}");
+
+    // v̄ = 0.98 of the solve lies outside the trace's 0.908 ... 0.95.
+    let png = dir.join("relative.png");
+    let out = vesicle(&[
+        "plot",
+        arg(&data.join("solve-format1.h5")),
+        "--relative-to",
+        arg(&data.join("trace-format1.h5")),
+        "-o",
+        arg(&png),
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("warning: 1 of the 2 states"),
+        "{}",
+        stderr(&out)
+    );
+    let report: Value =
+        serde_json::from_str(common::cli::stdout(&out).lines().last().unwrap()).unwrap();
+    assert_eq!(report["series"][0]["dropped_outside_reference"], 1);
 }

@@ -45,7 +45,7 @@ def xdmf_check(h5_path, f):
         elif list(f[path].shape) != dims:
             problems.append(f"{path} has shape {f[path].shape}, XDMF says {dims}")
     return {"grids": len(grids), "problems": problems,
-            "times": [int(g.find("Time").get("Value")) for g in grids]}
+            "times": [float(g.find("Time").get("Value")) for g in grids]}
 
 
 def main():

@@ -14,6 +14,7 @@ mod analyze;
 mod compare;
 mod energy;
 mod geometry;
+mod info;
 mod mesh;
 mod plot;
 mod render;
@@ -51,6 +52,10 @@ struct Cli {
     /// human-readable report.
     #[arg(long, global = true)]
     json: bool,
+    /// Print long series (a solve's residual history) in full in the human-readable
+    /// report instead of as first, last and count.
+    #[arg(long, global = true)]
+    verbose: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -84,6 +89,9 @@ enum Command {
     /// Shape features and class (roll, edge-fold, polygonal-fold, crumple, wrinkle,
     /// cap) of a stored state's solid domain.
     Analyze(analyze::AnalyzeArgs),
+    /// What a run file holds: recipe, states, special points, trace segments,
+    /// completeness.
+    Info(info::InfoArgs),
 }
 
 /// Why a subcommand failed: a user error of the library, or an equilibrium solve that
@@ -136,8 +144,9 @@ pub fn run() -> ExitCode {
         Command::Stability(args) => stability::run(args).map_err(Into::into),
         Command::Compare(args) => compare::run(args).map_err(Into::into),
         Command::Analyze(args) => analyze::run(args, cli.json).map_err(Into::into),
+        Command::Info(args) => info::run(args).map_err(Into::into),
     };
-    match report.and_then(|r| Ok(r.print(cli.json)?)) {
+    match report.and_then(|r| Ok(r.print(cli.json, cli.verbose)?)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             // Nothing sensible is left to do if stderr itself is gone.

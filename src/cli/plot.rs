@@ -16,11 +16,13 @@
 //! Ē itself, and their crossing is where a curve meets zero. Ē_REF is the Hermite
 //! interpolant of [`vesicle::continuation::crossing`] (the one `vesicle compare`
 //! locates crossings on) on REF's first segment monotone in v̄ that holds the state's
-//! v̄; states outside REF's range are left out.
+//! v̄; states outside REF's range are left out, with a warning on stderr saying how
+//! many (and `dropped_outside_reference` in the report).
 
 use super::compare::branch_of as branch_of_run;
 use super::{check_overwrite, shown, Report};
 use clap::{Args, ValueEnum};
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use vesicle::continuation::crossing::Branch;
 use vesicle::error::{Error, Result};
@@ -198,15 +200,21 @@ fn branch_series(label: &str, points: Vec<BranchPoint>) -> Series {
     Series::new(label, points).markers(MarkerShape::Circle)
 }
 
-/// The points of a branch with Ē replaced by Ē − Ē_ref(v̄) (module doc).
-fn relative_points(points: Vec<BranchPoint>, reference: &Branch) -> Result<Vec<BranchPoint>> {
-    let mut relative = Vec::with_capacity(points.len());
+/// The points of a branch with Ē replaced by Ē − Ē_ref(v̄) (module doc), and how
+/// many were left out (outside the reference's range of v̄).
+fn relative_points(
+    points: Vec<BranchPoint>,
+    reference: &Branch,
+) -> Result<(Vec<BranchPoint>, usize)> {
+    let total = points.len();
+    let mut relative = Vec::with_capacity(total);
     for p in points {
         if let Some(e) = reference.energy_at(p.x).map_err(Error::from)? {
             relative.push(BranchPoint::new(p.x, p.y - e, p.stable));
         }
     }
-    Ok(relative)
+    let dropped = total - relative.len();
+    Ok((relative, dropped))
 }
 
 pub fn run(args: &PlotArgs) -> Result<Report> {
@@ -241,14 +249,28 @@ pub fn run(args: &PlotArgs) -> Result<Report> {
     let mut series = Vec::new();
     for path in &args.runs {
         let (label, points, specials) = branch_of(path, x, y)?;
-        let (points, specials) = match &reference {
-            None => (points, specials),
+        let (points, specials, dropped) = match &reference {
+            None => (points, specials, None),
             // Special points sit on the absolute curve: not drawn on the relative one.
-            Some((_, r)) => (relative_points(points, r)?, Vec::new()),
+            Some((ref_path, r)) => {
+                let (points, dropped) = relative_points(points, r)?;
+                if dropped > 0 {
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "warning: {dropped} of the {} states of {} lie outside the v̄ range \
+                         of {} and are not drawn",
+                        dropped + points.len(),
+                        shown(path),
+                        shown(ref_path)
+                    );
+                }
+                (points, Vec::new(), Some(dropped))
+            }
         };
         let mut entry = Report::new(String::new());
         entry.put("run", shown(path))?;
         entry.put("points", points.len())?;
+        entry.put("dropped_outside_reference", dropped)?;
         entry.put("unstable", points.iter().filter(|p| !p.stable).count())?;
         let ys = points.iter().map(|p| p.y);
         entry.put(

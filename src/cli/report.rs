@@ -22,6 +22,8 @@ pub struct Report {
     /// First line of the human-readable form; not part of the JSON object.
     title: String,
     fields: Vec<(&'static str, Value)>,
+    /// Fields shown as a summary (first, last, count) in the human form unless verbose.
+    series: Vec<&'static str>,
 }
 
 impl Report {
@@ -29,6 +31,7 @@ impl Report {
         Report {
             title: title.into(),
             fields: Vec::new(),
+            series: Vec::new(),
         }
     }
 
@@ -38,14 +41,22 @@ impl Report {
         Ok(())
     }
 
-    /// Prints the report to standard output, as JSON or for a person.
-    pub fn print(&self, json: bool) -> Result<()> {
+    /// Appends a long series of numbers (a residual history): whole in the JSON, as
+    /// first, last and count in the human form unless `--verbose`.
+    pub fn put_series(&mut self, name: &'static str, values: &[f64]) -> Result<()> {
+        self.series.push(name);
+        self.put(name, values)
+    }
+
+    /// Prints the report to standard output, as JSON or for a person (`verbose`: long
+    /// series in full).
+    pub fn print(&self, json: bool, verbose: bool) -> Result<()> {
         let text = if json {
             let mut line = serde_json::to_string(self)?;
             line.push('\n');
             line
         } else {
-            self.human()
+            self.human(verbose)
         };
         // Written, not `println!`ed: a closed pipe is an error to report, not a panic.
         std::io::stdout()
@@ -57,10 +68,15 @@ impl Report {
             })
     }
 
-    fn human(&self) -> String {
+    fn human(&self, verbose: bool) -> String {
         let mut out = format!("{}\n", self.title);
         for (name, value) in &self.fields {
-            push_human(&mut out, 1, name, value);
+            match value {
+                Value::Array(items) if !verbose && self.series.contains(name) => {
+                    push_human(&mut out, 1, name, &series_summary(items));
+                }
+                _ => push_human(&mut out, 1, name, value),
+            }
         }
         out
     }
@@ -74,6 +90,16 @@ impl Serialize for Report {
         }
         map.end()
     }
+}
+
+/// A series as one record: its first and last value and its length.
+fn series_summary(items: &[Value]) -> Value {
+    let record = serde_json::json!({
+        "first": items.first(),
+        "last": items.last(),
+        "count": items.len(),
+    });
+    Value::String(format!("{} (--verbose: all)", inline(&record)))
 }
 
 /// One `name  value` line at indentation `depth`; an object becomes a heading with its

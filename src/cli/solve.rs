@@ -807,9 +807,9 @@ fn single_report(
     report.put("radius", vesicle.reduced.radius)?;
     report.put("normal_residual", eq.last.normal_residual)?;
     report.put("tangential_residual", eq.last.tangential_residual)?;
-    report.put(
+    report.put_series(
         "residual_history",
-        eq.history.iter().map(|h| h.residual).collect::<Vec<_>>(),
+        &eq.history.iter().map(|h| h.residual).collect::<Vec<_>>(),
     )?;
     report.put(
         "stabilization_energy",

@@ -44,7 +44,8 @@ use vesicle::continuation::vesicle::{
 use vesicle::continuation::{Flow, Settings, Sign, SwitchDirection};
 use vesicle::error::{check_open_range, Error};
 use vesicle::io::run_file::{
-    Array, RunFile, RunWriter, SpecialPointKind, StateRecord, StateScalars,
+    command_line, Array, RunFile, RunWriter, Scalar, SpecialPointKind, StateRecord, StateScalars,
+    TraceSegment,
 };
 use vesicle::io::Scene;
 use vesicle::model::{check_reduced_volume, SurfaceSampler};
@@ -318,6 +319,45 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             solve.force,
         )?
     };
+    // The arclength column continues across a resume (the trace restarts at s = 0).
+    let arclength0 = match resuming {
+        true => RunFile::open(out)?
+            .branch_column("arclength")?
+            .last()
+            .copied()
+            .unwrap_or(0.0),
+        false => 0.0,
+    };
+    writer.begin_trace_segment(&TraceSegment {
+        first_state: writer.n_states(),
+        command_line: command_line(),
+        from: match (&branch_point, &start) {
+            (Some(_), _) => format!(
+                "branch point {} of {} ({} side, null vector {})",
+                args.branch_point.unwrap_or(0),
+                origin.init,
+                args.direction,
+                args.mode
+            ),
+            (None, Some(Start::Run { path, state })) => format!(
+                "state {} of {}",
+                state.map_or("last".into(), |k| k.to_string()),
+                shown(path)
+            ),
+            (None, _) => format!("{} start at v̄ = {vbar0}", origin.init),
+        },
+        from_run: match &start {
+            Some(Start::Run { path, .. }) => Some(path.clone()),
+            _ => None,
+        },
+        ds: settings.ds,
+        ds_min: settings.ds_min,
+        ds_max: settings.ds_max,
+        vbar_end,
+        max_steps: Some(settings.max_steps),
+        resumed: resuming,
+        settings: serde_json::to_string(&settings).map_err(Error::from)?,
+    })?;
     let sampler = SurfaceSampler::new(vesicle)?;
     // Its own analysis (the solver's is borrowed by the trace).
     let mut spectrum = match args.eigenvalues {
@@ -387,6 +427,9 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
                 located.push((sc.kind, entry));
             }
             let mut record = StateRecord::new(vesicle, &sampler, s.equilibrium, s.vbar)?;
+            record
+                .extra_scalars
+                .push(("arclength".into(), Scalar::Float(arclength0 + s.arclength)));
             if let Some((count, stability)) = spectrum.as_mut() {
                 let lowest = stability
                     .lowest(&s.equilibrium.state, *count, None)

@@ -345,7 +345,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
     report.put("cases", cases)?;
     report.put("wall_s", start.elapsed().as_secs_f64())?;
     if failed > 0 {
-        report.print(false)?;
+        report.print(false, false)?;
         return Err(Error::ValidationFailed { failed });
     }
     Ok(report)

@@ -8,18 +8,27 @@
 //! ```text
 //! /                 attributes: format, format_version, program_version, git_commit,
 //!                   command_line, complete, n_states, units, the Parameters, mesh,
-//!                   mesh_level, refinements, init, aspect, radius, total_area,
-//!                   fluid_area_target, tolerance, max_iterations
+//!                   mesh_level, refinements, init, [init_run, init_run_absolute,
+//!                   init_state], aspect, radius, total_area, fluid_area_target,
+//!                   tolerance, max_iterations
 //! /mesh             faces, face_is_solid, input_points, [input_faces], reference_points,
 //!                   refined_triangles, refined_solid, boundary_edges
 //! /start            control_points + attributes gamma, P: the state the run started from
-//! /states/NNNNNN    control_points, limit_points, surface_points, H, K, strain,
-//!                   extra arrays; attributes gamma, P and every scalar of the state
+//! /states/NNNNNN    control_points, limit_points, surface_points, normals, displacement,
+//!                   H, K, strain_norm, extra arrays; attributes gamma, P and every
+//!                   scalar of the state
 //! /branch/<scalar>  one resizable 1-D column per scalar, one row per state
+//! /quantities/<n>   units and description of every attribute name ([`meaning`])
+//! /trace_segments/  the settings of every trace invocation ([`TraceSegment`])
 //! /analysis/NNNNNN  optional: shape features of a state ([`annotate`], `vesicle analyze`)
 //! ```
 //!
 //! Decisions:
+//! - **Self-describing.** Every dataset carries `units` and `description`, every
+//!   attribute name an entry in `/quantities`, from one catalogue ([`meaning`]) that
+//!   the writer's helpers consult, so a dataset added later is described too (or
+//!   refused, naming the missing entry). Older files (format version 1) are read with
+//!   their old names ([`RunFile::migration`] says so) but not appended to.
 //! - **Exact restarts.** γ and P are stored unreduced (`gamma`, `P`) beside the
 //!   reduced γ̄, P̄, control points bitwise, and the final stabilization level of the
 //!   solve (`anchor_points`, `anchor_theta`, `anchor_mean_diagonal`; see "exact
@@ -51,8 +60,12 @@
 //! - **Readers never lock.** The reader opens with HDF5 file locking off, so a run can
 //!   be inspected (or its last state used) while a sweep is writing it.
 
+mod meaning;
+mod provenance;
 mod special_points;
 
+pub use meaning::{meaning, Meaning, CATALOGUE, QUANTITIES};
+pub use provenance::{relative_path, TraceSegment, TRACE_SEGMENTS};
 pub use special_points::{
     SpecialPointKind, SpecialPointRecord, SpecialScalars, SPECIAL_POINT_STATES,
 };
@@ -72,15 +85,32 @@ use std::path::{Path, PathBuf};
 pub const FORMAT: &str = "vesicle-run";
 /// Version of the layout, the root attribute `format_version`; bumped on any change a
 /// reader of the previous version would misread.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest version the reader still reads. Version 1 differs from 2 by: the
+/// per-vertex strain dataset of a state is `strain` (the name of the state's strain
+/// energy attribute too), there are no `normals` and `displacement` datasets, no
+/// `units`/`description` attributes, no `/quantities`, `/trace_segments` or `arclength`
+/// column, and the start's run file is only the text of `init`.
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
-/// The root attribute `units`: the dimensionless groups used by the scalars.
+/// Name of the per-vertex strain norm dataset of a state in a file of `version`.
+fn strain_norm_name(version: u32) -> &'static str {
+    if version == 1 {
+        "strain"
+    } else {
+        "strain_norm"
+    }
+}
+
+/// The root attribute `units`: the dimensionless groups used by the scalars, in one
+/// text (each dataset's `units` attribute and `/quantities` give them per name).
 pub const UNITS: &str = "lengths and control points in mesh units, B_f = 1; \
 R = sqrt(A/4pi), A = A_f0 + A_s0 (reference area); vbar = V/(4pi R^3/3); \
 energy, bending, strain = E/(8pi B_f); tension = gamma R^2/B_f; \
 strain_tension = tbar^2 tension/(beta Phi) = gamma/(Y Phi); pressure = P R^3/B_f; \
-gamma, P unreduced; H, K in 1/mesh units (H = -1/R on a sphere, outward normal); \
-strain = |Green-Lagrange strain| = sqrt(tr eps^2), 0 on the fluid";
+gamma, P unreduced; H, K in 1/mesh units (H = -1/R on a sphere, outward normal; \
+H R and K R^2 as render shows them); strain_norm = |Green-Lagrange strain| = \
+sqrt(tr eps^2), 0 on the fluid";
 
 /// Deflate level of every dataset: 4 is within a few % of 9 on these arrays, faster.
 const DEFLATE: u8 = 4;
@@ -98,12 +128,15 @@ pub enum RunFileError {
     NotHdf5 { path: String },
     #[error("{path} is an HDF5 file but not a vesicle run file: {reason}")]
     NotARun { path: String, reason: String },
-    #[error("{path} has run-file format version {found}; this vesicle reads version {supported}")]
+    #[error("{path} has run-file format version {found}; this vesicle reads versions {oldest} to {supported}")]
     UnsupportedVersion {
         path: String,
         found: i64,
+        oldest: u32,
         supported: u32,
     },
+    #[error("{path} has run-file format version {found}, which this vesicle reads but does not append to (it writes version {FORMAT_VERSION}): start a new run from its last state with --init {path}")]
+    NotAppendable { path: String, found: u32 },
     #[error("{path}: there is no state {index}; {}", valid_states(*n_states))]
     StateOutOfRange {
         path: String,
@@ -525,7 +558,8 @@ fn put<T: h5::H5Type>(
             .deflate(DEFLATE)
             .create(name)?
     };
-    ds.write_raw(data)
+    ds.write_raw(data)?;
+    meaning::describe_dataset(&ds, name)
 }
 
 fn put_points(group: &h5::Group, name: &str, p: &[Vector3<f64>]) -> h5::Result<()> {
@@ -536,11 +570,13 @@ fn attr_names(loc: &h5::Location) -> Vec<String> {
     loc.attr_names().unwrap_or_default()
 }
 
-/// Writes (creating or overwriting) a scalar attribute.
+/// Writes (creating or overwriting) a scalar attribute, and its meaning in
+/// `/quantities` ([`meaning`]).
 fn set_attr<T: h5::H5Type>(loc: &h5::Location, name: &str, value: &T) -> h5::Result<()> {
     let attr = if attr_names(loc).iter().any(|n| n == name) {
         loc.attr(name)?
     } else {
+        meaning::register_attribute(loc, name)?;
         loc.new_attr::<T>().shape(()).create(name)?
     };
     attr.write_scalar(value)
@@ -597,8 +633,10 @@ pub struct RunWriter {
     path: String,
     xdmf_path: PathBuf,
     layout: XdmfLayout,
-    /// v̄ of each stored state, for the sidecar.
-    vbars: Vec<f64>,
+    /// The sidecar's scalars of each stored state.
+    xdmf_states: Vec<xdmf::StateScalarRow>,
+    /// State 0's surface points, the origin of every state's `displacement`.
+    first_surface: Option<Vec<Vector3<f64>>>,
 }
 
 /// The sidecar's path: `run.xdmf` beside `run.h5`.
@@ -623,6 +661,8 @@ impl RunWriter {
         let p = shown.as_str();
         let file = h5::File::create(path).at(p, "create")?;
         write_header(&file, header).at(p, "write the root attributes")?;
+        provenance::write_init_run(&file, path, &header.init)
+            .at(p, "write the start's run file")?;
         write_mesh(&file, mesh).at(p, "write /mesh")?;
         let start_group = file.create_group("start").at(p, "write /start")?;
         write_state_core(&start_group, start).at(p, "write /start")?;
@@ -634,7 +674,8 @@ impl RunWriter {
             file,
             path: shown,
             xdmf_path: xdmf_path(path),
-            vbars: Vec::new(),
+            xdmf_states: Vec::new(),
+            first_surface: None,
         };
         writer.write_sidecar()?;
         Ok(writer)
@@ -645,9 +686,20 @@ impl RunWriter {
     /// is marked incomplete until [`RunWriter::finish`].
     pub fn append(path: &Path) -> crate::error::Result<Self> {
         let run = RunFile::open(path)?;
-        let vbars = run.branch_column("vbar")?;
+        if run.format_version() != FORMAT_VERSION {
+            return Err(RunFileError::NotAppendable {
+                path: run.path().into(),
+                found: run.format_version(),
+            }
+            .into());
+        }
         let mesh = run.mesh()?;
         let n = run.n_states();
+        let xdmf_states = run.xdmf_scalars()?;
+        let first_surface = match n {
+            0 => None,
+            _ => Some(points(&run.field(0, "surface_points")?.data)),
+        };
         drop(run);
         let shown = path.display().to_string();
         let p = shown.as_str();
@@ -670,6 +722,7 @@ impl RunWriter {
             }
         }
         special_points::truncate(&file, n, p)?;
+        provenance::truncate(&file, n).at(p, "remove an unfinished trace segment")?;
         set_attr(&file, "complete", &0u8).at(p, "mark incomplete")?;
         file.flush().at(p, "flush")?;
         Ok(RunWriter {
@@ -677,19 +730,20 @@ impl RunWriter {
             file,
             path: shown,
             xdmf_path: xdmf_path(path),
-            vbars: vbars[..n].to_vec(),
+            xdmf_states,
+            first_surface,
         })
     }
 
     pub fn n_states(&self) -> usize {
-        self.vbars.len()
+        self.xdmf_states.len()
     }
 
     /// Writes state `n_states` and flushes; returns its index.
     pub fn append_state(&mut self, record: &StateRecord) -> crate::error::Result<usize> {
         let p = self.path.clone();
         let p = p.as_str();
-        let k = self.vbars.len();
+        let k = self.n_states();
         let scalars = record.all_scalars();
         let branch = self.file.group("branch").at(p, "open /branch")?;
         // Checked before anything is written: a missing column would leave a ragged table.
@@ -719,7 +773,12 @@ impl RunWriter {
                 &[s.gaussian_curvature.len()],
                 &s.gaussian_curvature,
             )?;
-            put(&group, "strain", &[s.strain.len()], &s.strain)?;
+            put(&group, "strain_norm", &[s.strain.len()], &s.strain)?;
+            put_points(&group, "normals", &s.normals)?;
+            let origin = self.first_surface.as_ref().unwrap_or(&s.positions);
+            let displacement: Vec<Vector3<f64>> =
+                s.positions.iter().zip(origin).map(|(p, o)| p - o).collect();
+            put_points(&group, "displacement", &displacement)?;
             for a in &record.extra_arrays {
                 put(&group, &a.name, &a.shape, &a.data)?;
             }
@@ -732,7 +791,11 @@ impl RunWriter {
             self.file.flush()
         })()
         .at(p, &what)?;
-        self.vbars.push(record.scalars.vbar);
+        self.xdmf_states
+            .push(xdmf_row(scalars.iter().map(|&(n, v)| (n, v.as_f64()))));
+        if self.first_surface.is_none() {
+            self.first_surface = Some(record.surface.positions.clone());
+        }
         self.write_sidecar()?;
         Ok(k)
     }
@@ -748,13 +811,21 @@ impl RunWriter {
     fn write_sidecar(&self) -> crate::error::Result<()> {
         write_atomically(
             &self.xdmf_path,
-            xdmf::xdmf(&self.layout, &self.vbars).as_bytes(),
+            xdmf::xdmf(&self.layout, &self.xdmf_states).as_bytes(),
         )
         .map_err(|source| Error::Io {
             path: self.xdmf_path.display().to_string(),
             source,
         })
     }
+}
+
+/// The sidecar's scalars among a state's named scalars.
+fn xdmf_row<'a>(named: impl Iterator<Item = (&'a str, f64)>) -> xdmf::StateScalarRow {
+    named
+        .filter(|(n, _)| xdmf::GRID_SCALARS.contains(n))
+        .map(|(n, x)| (n.to_string(), x))
+        .collect()
 }
 
 fn layout_of(path: &Path, n_vertices: usize, n_triangles: usize) -> XdmfLayout {
@@ -782,6 +853,7 @@ fn append_row(branch: &h5::Group, name: &str, value: Scalar, k: usize) -> h5::Re
             .shuffle()
             .deflate(DEFLATE)
             .create(name)?;
+            meaning::describe_dataset(&ds, name)?;
             set_attr(&ds, "first_state", &(k as u64))?;
             ds
         }
@@ -912,6 +984,7 @@ impl BranchColumn {
 pub struct RunFile {
     path: String,
     file: h5::File,
+    version: u32,
     header: RunHeader,
     n_states: usize,
     complete: bool,
@@ -963,20 +1036,24 @@ impl RunFile {
         }
         let version = get_attr::<i64>(&file, "format_version")
             .map_err(|_| not_a_run("it has no `format_version` attribute"))?;
-        if version != i64::from(FORMAT_VERSION) {
+        let readable = i64::from(OLDEST_FORMAT_VERSION)..=i64::from(FORMAT_VERSION);
+        if !readable.contains(&version) {
             return Err(RunFileError::UnsupportedVersion {
                 path: shown,
                 found: version,
+                oldest: OLDEST_FORMAT_VERSION,
                 supported: FORMAT_VERSION,
             }
             .into());
         }
+        let version = version as u32;
         let header = read_header(&file).at(p, "read the root attributes")?;
         let n_states = get_attr::<u64>(&file, "n_states").at(p, "read n_states")? as usize;
         let complete = get_attr::<u8>(&file, "complete").at(p, "read complete")? != 0;
         Ok(RunFile {
             path: shown,
             file,
+            version,
             header,
             n_states,
             complete,
@@ -989,6 +1066,38 @@ impl RunFile {
 
     pub fn header(&self) -> &RunHeader {
         &self.header
+    }
+
+    /// The file's `format_version` ([`OLDEST_FORMAT_VERSION`] ..= [`FORMAT_VERSION`]).
+    pub fn format_version(&self) -> u32 {
+        self.version
+    }
+
+    /// For a file of an older format version, what the reader does differently (to
+    /// tell the user); `None` for the current version.
+    pub fn migration(&self) -> Option<String> {
+        (self.version < FORMAT_VERSION).then(|| {
+            format!(
+                "{} has run-file format version {} (this vesicle writes {FORMAT_VERSION}): \
+                 read with the old names (the per-vertex strain is the dataset `strain`), \
+                 without normals, displacements, units attributes or trace settings",
+                self.path, self.version
+            )
+        })
+    }
+
+    /// The sidecar's scalars of every finished state, from the branch table.
+    pub fn xdmf_scalars(&self) -> crate::error::Result<Vec<xdmf::StateScalarRow>> {
+        let columns = self.branch()?;
+        Ok((0..self.n_states)
+            .map(|k| {
+                xdmf_row(
+                    columns
+                        .iter()
+                        .filter_map(|c| Some((c.name.as_str(), c.at_state(k)?))),
+                )
+            })
+            .collect())
     }
 
     pub fn parameters(&self) -> Parameters {
@@ -1145,7 +1254,11 @@ impl RunFile {
                 triangles: mesh.refined_triangles,
                 mean_curvature: field("H")?,
                 gaussian_curvature: field("K")?,
-                strain: field("strain")?,
+                strain: field(strain_norm_name(self.version))?,
+                normals: match self.version {
+                    1 => Vec::new(),
+                    _ => points(&field("normals")?),
+                },
                 solid_triangle: mesh.refined_solid,
                 boundary_edges: mesh.boundary_edges,
             },

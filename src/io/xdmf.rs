@@ -1,13 +1,32 @@
 //! The XDMF 3 sidecar of a run file: a temporal collection of the stored states on
-//! the refined mesh, so that ParaView (or VisIt, meshio) opens `run.xdmf` as a time
-//! series with H, K and the strain as point data and the solid mask as cell data.
+//! the refined mesh, so that ParaView, VisIt and meshio open `run.xdmf` as a time
+//! series.
 //!
-//! The XML only points into the HDF5 file (`run.h5:/states/000003/H`, by file *name*,
-//! so the pair can be moved together); all numbers stay in the HDF5 file. Time is the
-//! state index (ParaView sorts time steps, and v̄ decreases along a typical sweep); v̄
-//! is given as an `Information` element of each step. The writer rewrites the whole
-//! sidecar atomically after every state ([`super::write_atomically`]), so it always
-//! lists exactly the states the HDF5 file holds and is never half-written.
+//! Each state's grid has
+//! - the geometry `surface_points` and the topology `/mesh/refined_triangles`;
+//! - point data: `position` (the same points as a vector, for readers that keep the
+//!   first grid's geometry for every step, as meshio's `TimeSeriesReader` does),
+//!   `displacement` (from state 0: state 0's geometry plus it is the state's), `Normals`
+//!   (outward unit normals of the limit surface), `mean_curvature_H`,
+//!   `gaussian_curvature_K`, `strain_norm`;
+//! - cell data `solid` (`/mesh/refined_solid`);
+//! - grid-centred attributes (ParaView's field data) with the state's scalars under
+//!   their run-file names ([`GRID_SCALARS`]). meshio's reader refuses a `Center="Grid"`
+//!   attribute inside a step, so they are written once per state in an `Information`
+//!   element of the domain and pulled into the state's grid by an `xi:include`:
+//!   ParaView resolves it, meshio skips it.
+//!
+//! Time is the trace's `arclength` when every state has one, else v̄ when it
+//! increases strictly over the states, else the state index; the domain's
+//! `Information` element `time` says which. Increasing, not merely monotone: ParaView
+//! 5.11's reader shows no time step at all for a collection whose times decrease (as
+//! v̄ does along a deflation sweep), so such a sweep gets the state index, with v̄ in
+//! the field data. The XML only points into the HDF5 file (`run.h5:/states/000003/H`, by
+//! file *name*, so the pair can be moved together); all arrays stay in the HDF5 file,
+//! the scalars are also written into the XML (shortest round-trip decimal form, so
+//! they read back bitwise). The writer rewrites the whole sidecar atomically after
+//! every state ([`super::write_atomically`]), so it always lists exactly the states the
+//! HDF5 file holds and is never half-written.
 
 use std::fmt::Write as _;
 
@@ -29,15 +48,82 @@ pub fn state_group(k: usize) -> String {
     format!("/states/{k:06}")
 }
 
-/// Point fields drawn by the sidecar: (dataset name in the state group, shown name).
+/// Scalar point fields drawn by the sidecar: (dataset name in the state group, shown name).
 pub const POINT_FIELDS: [(&str, &str); 3] = [
     ("H", "mean_curvature_H"),
     ("K", "gaussian_curvature_K"),
-    ("strain", "strain"),
+    ("strain_norm", "strain_norm"),
 ];
 
-/// The sidecar's text for the states with the given v̄ (state k has `vbars[k]`).
-pub fn xdmf(layout: &XdmfLayout, vbars: &[f64]) -> String {
+/// Vector point fields: (dataset name in the state group, shown name). `Normals` is
+/// the name VTK readers take as the surface normals.
+pub const VECTOR_FIELDS: [(&str, &str); 3] = [
+    ("surface_points", "position"),
+    ("displacement", "displacement"),
+    ("normals", "Normals"),
+];
+
+/// The state scalars given to readers as grid-centred attributes (run-file names).
+pub const GRID_SCALARS: [&str; 10] = [
+    "vbar",
+    "energy",
+    "bending",
+    "strain",
+    "tension",
+    "strain_tension",
+    "pressure",
+    "n_neg",
+    "stable",
+    "arclength",
+];
+
+/// The time axis of the series (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeAxis {
+    Arclength,
+    Vbar,
+    StateIndex,
+}
+
+impl TimeAxis {
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeAxis::Arclength => "arclength",
+            TimeAxis::Vbar => "vbar",
+            TimeAxis::StateIndex => "state index",
+        }
+    }
+}
+
+/// The scalars of one state, by run-file name (those of [`GRID_SCALARS`] it has).
+pub type StateScalarRow = Vec<(String, f64)>;
+
+fn increasing(values: &[f64]) -> bool {
+    values.windows(2).all(|w| w[1] > w[0])
+}
+
+/// The time axis and the time of each state (module doc).
+pub fn times(states: &[StateScalarRow]) -> (TimeAxis, Vec<f64>) {
+    let column = |name: &str| -> Option<Vec<f64>> {
+        states
+            .iter()
+            .map(|row| row.iter().find(|(n, _)| n == name).map(|&(_, x)| x))
+            .collect()
+    };
+    if let Some(s) = column("arclength").filter(|s| increasing(s)) {
+        return (TimeAxis::Arclength, s);
+    }
+    if let Some(v) = column("vbar").filter(|v| increasing(v)) {
+        return (TimeAxis::Vbar, v);
+    }
+    (
+        TimeAxis::StateIndex,
+        (0..states.len()).map(|k| k as f64).collect(),
+    )
+}
+
+/// The sidecar's text for the given states (state k has the scalars `states[k]`).
+pub fn xdmf(layout: &XdmfLayout, states: &[StateScalarRow]) -> String {
     let file = escape(&layout.h5_name);
     let (nv, nt) = (layout.n_vertices, layout.n_triangles);
     let item = |dims: &str, kind: &str, precision: u32, path: &str| {
@@ -46,20 +132,41 @@ pub fn xdmf(layout: &XdmfLayout, vbars: &[f64]) -> String {
              Format=\"HDF\">{file}:{path}</DataItem>"
         )
     };
-    let mut out = String::from(
-        "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<Xdmf Version=\"3.0\">\n<Domain>\n\
-         <Grid Name=\"states\" GridType=\"Collection\" CollectionType=\"Temporal\">\n",
+    let (axis, times) = times(states);
+    let mut out = format!(
+        "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n\
+         <Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n<Domain>\n\
+         <Information Name=\"time\" Value=\"{}\"/>\n",
+        axis.name()
     );
-    for (k, vbar) in vbars.iter().enumerate() {
+    // `write!` into a String cannot fail.
+    for (k, row) in states.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "<Information Name=\"{}\" Value=\"state scalars, included by the state's grid\">",
+            scalars_name(k)
+        );
+        for (name, value) in row {
+            let _ = writeln!(
+                out,
+                "<Attribute Name=\"{name}\" AttributeType=\"Scalar\" Center=\"Grid\">\
+                 <DataItem Dimensions=\"1\" NumberType=\"Float\" Precision=\"8\" \
+                 Format=\"XML\">{value:e}</DataItem></Attribute>"
+            );
+        }
+        out.push_str("</Information>\n");
+    }
+    out.push_str("<Grid Name=\"states\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
+    for (k, time) in times.iter().enumerate() {
         let group = state_group(k);
-        // `write!` into a String cannot fail.
         let _ = write!(
             out,
             "<Grid Name=\"state {k:06}\" GridType=\"Uniform\">\n\
-             <Time Value=\"{k}\"/>\n\
-             <Information Name=\"vbar\" Value=\"{vbar:e}\"/>\n\
+             <Time Value=\"{time:e}\"/>\n\
+             <xi:include xpointer=\"xpointer(//Xdmf/Domain/Information[@Name=&quot;{}&quot;]/*)\"/>\n\
              <Topology TopologyType=\"Triangle\" NumberOfElements=\"{nt}\">{}</Topology>\n\
              <Geometry GeometryType=\"XYZ\">{}</Geometry>\n",
+            scalars_name(k),
             item(&format!("{nt} 3"), "UInt", 4, TRIANGLES),
             item(
                 &format!("{nv} 3"),
@@ -68,6 +175,13 @@ pub fn xdmf(layout: &XdmfLayout, vbars: &[f64]) -> String {
                 &format!("{group}/surface_points")
             ),
         );
+        for (name, shown) in VECTOR_FIELDS {
+            let _ = writeln!(
+                out,
+                "<Attribute Name=\"{shown}\" AttributeType=\"Vector\" Center=\"Node\">{}</Attribute>",
+                item(&format!("{nv} 3"), "Float", 8, &format!("{group}/{name}"))
+            );
+        }
         for (name, shown) in POINT_FIELDS {
             let _ = writeln!(
                 out,
@@ -86,10 +200,46 @@ pub fn xdmf(layout: &XdmfLayout, vbars: &[f64]) -> String {
     out
 }
 
+/// Name of the `Information` element holding state k's scalars.
+fn scalars_name(k: usize) -> String {
+    format!("state {k:06} scalars")
+}
+
 /// The file name as XML character data / attribute text.
 fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(name: &str, values: &[f64]) -> Vec<StateScalarRow> {
+        values
+            .iter()
+            .map(|&x| vec![(name.to_string(), x)])
+            .collect()
+    }
+
+    #[test]
+    fn time_is_the_arclength_or_an_increasing_vbar_else_the_state_index() {
+        let s = rows("arclength", &[0.0, 0.1, 0.25]);
+        assert_eq!(times(&s), (TimeAxis::Arclength, vec![0.0, 0.1, 0.25]));
+        let up = rows("vbar", &[0.8, 0.85, 0.9]);
+        assert_eq!(times(&up), (TimeAxis::Vbar, vec![0.8, 0.85, 0.9]));
+        // Decreasing (a deflation sweep) or back and forth: the index.
+        for v in [[0.9, 0.85, 0.8], [0.9, 0.85, 0.87]] {
+            assert_eq!(
+                times(&rows("vbar", &v)),
+                (TimeAxis::StateIndex, vec![0.0, 1.0, 2.0])
+            );
+        }
+        // A state without the column (an extra that appeared later): not that axis.
+        let mut partial = rows("arclength", &[0.0, 0.1]);
+        partial.insert(0, vec![]);
+        assert_eq!(times(&partial).0, TimeAxis::StateIndex);
+    }
 }

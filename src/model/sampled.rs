@@ -54,6 +54,8 @@ pub struct SampledSurface {
     pub gaussian_curvature: Vec<f64>,
     /// ‖ε‖ of the Green–Lagrange strain, 0 on the fluid.
     pub strain: Vec<f64>,
+    /// Outward unit normals (empty when read from a run file of format version 1).
+    pub normals: Vec<Vector3<f64>>,
     pub solid_triangle: Vec<bool>,
     pub boundary_edges: Vec<[u32; 2]>,
 }
@@ -179,12 +181,14 @@ impl SurfaceSampler {
         let mut mean_curvature = vec![0.0; n];
         let mut gaussian_curvature = vec![0.0; n];
         let mut strain = vec![0.0; n];
+        let mut normals = vec![Vector3::zeros(); n];
         for (i, site) in self.sites.iter().enumerate() {
             let Some(site) = site else { continue };
             let ctrl = vesicle.surface.control_points(site.element);
             let jet = Jet::from_basis(&site.basis, |k| x[ctrl[k] as usize]);
             let point = SurfacePoint::from_jet(&jet)?;
             positions[i] = point.position;
+            normals[i] = point.normal;
             mean_curvature[i] = point.mean_curvature;
             gaussian_curvature[i] = point.gaussian_curvature;
             if site.solid {
@@ -199,6 +203,9 @@ impl SurfaceSampler {
                 ring.iter().map(|&u| field[u as usize]).sum::<f64>() / ring.len() as f64
             };
             positions[v] = limit[v];
+            // The limit surface is only C1 there: the normal of the ring's mean.
+            let ring_normal: Vector3<f64> = ring.iter().map(|&u| normals[u as usize]).sum();
+            normals[v] = ring_normal.normalize();
             mean_curvature[v] = mean(&mean_curvature);
             gaussian_curvature[v] = mean(&gaussian_curvature);
             let solid: Vec<f64> = ring
@@ -216,6 +223,7 @@ impl SurfaceSampler {
             mean_curvature,
             gaussian_curvature,
             strain,
+            normals,
             solid_triangle: self.solid_triangle.clone(),
             boundary_edges: self.boundary_edges.clone(),
         })
