@@ -8,6 +8,7 @@ use crate::checks::OutOfRange;
 use crate::geometry::GeometryError;
 use crate::io::run_file::RunFileError;
 use crate::mesh::{IcosphereError, MeshError, MeshIoError, SolidError};
+use crate::io::IoError;
 use crate::model::ModelError;
 use crate::numerics::continuation::ContinuationError;
 use crate::numerics::linear::FactorError;
@@ -61,6 +62,8 @@ pub enum Error {
     Solve(#[from] crate::solve::newton::Failure),
     #[error(transparent)]
     Model(#[from] ModelError),
+    #[error(transparent)]
+    Files(#[from] IoError),
     #[error("{field} = {value} is outside the allowed range {allowed}")]
     Parameter {
         field: &'static str,

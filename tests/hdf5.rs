@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
-use vesicle::error::Error;
+use vesicle::io::IoError;
 use vesicle::io::run_file::{
     xdmf_path, Array, RunFile, RunFileError, RunHeader, RunMesh, RunWriter, Scalar, StateRecord,
     StateScalars,
@@ -118,7 +118,7 @@ fn write_round_trip(dir: &Path) -> (PathBuf, RunHeader, RunMesh, State, Vec<Stat
     // A state without the columns that exist now is refused before anything is written.
     let err = writer.append_state(&record(&v, &sampler, 0)).unwrap_err();
     assert!(
-        matches!(&err, Error::RunFile(RunFileError::MissingScalar { name, .. }) if name == "lowest_eigenvalue" || name == "class_code"),
+        matches!(&err, IoError::RunFile(RunFileError::MissingScalar { name, .. }) if name == "lowest_eigenvalue" || name == "class_code"),
         "{err}"
     );
     assert_eq!(writer.n_states(), 3);

@@ -121,6 +121,7 @@ macro_rules! input_error {
     )*};
 }
 input_error!(
+    vesicle::io::IoError,
     vesicle::model::ModelError,
     vesicle::checks::OutOfRange,
     vesicle::numerics::continuation::ContinuationError

@@ -563,7 +563,7 @@ pub(super) fn new_writer(
     );
     let sampler = SurfaceSampler::new(vesicle)?;
     let mesh = RunMesh::new(&origin.input, vesicle, &sampler);
-    RunWriter::create(out, &header, &mesh, start, force)
+    Ok(RunWriter::create(out, &header, &mesh, start, force)?)
 }
 
 /// One solved state of this invocation.

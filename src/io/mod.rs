@@ -4,10 +4,12 @@
 //! and marks its completeness itself; its XDMF sidecar ([`xdmf`]) is rewritten
 //! atomically after each state.
 
+pub mod error;
 pub mod run_file;
 pub mod xdmf;
 
 pub mod scene;
 
 pub use crate::files::{temporary_beside, write_atomically};
+pub use error::{IoError, Result};
 pub use scene::Scene;

@@ -72,7 +72,7 @@ pub use special_points::{
 
 use super::xdmf::{self, XdmfLayout};
 use super::{temporary_beside, write_atomically};
-use crate::error::Error;
+use crate::io::IoError;
 use crate::mesh::TriMesh;
 use crate::model::State;
 use crate::model::{MembraneQuadrature, Parameters, SampledSurface, SurfaceSampler, Vesicle};
@@ -472,7 +472,7 @@ pub fn vesicle_of(
     aspect: Option<f64>,
     parameters: Parameters,
     refinements: u32,
-) -> crate::error::Result<Vesicle> {
+) -> crate::io::Result<Vesicle> {
     let shape = aspect.map_or_else(|| input.clone(), |a| input.ellipsoid(a));
     let mut vesicle = Vesicle::new(&shape, parameters)?;
     for _ in 0..refinements {
@@ -506,7 +506,7 @@ impl StateRecord {
         sampler: &SurfaceSampler,
         eq: &Equilibrium,
         vbar_target: f64,
-    ) -> crate::error::Result<Self> {
+    ) -> crate::io::Result<Self> {
         Ok(StateRecord {
             state: eq.state.clone(),
             anchor: eq.anchor.clone(),
@@ -654,10 +654,10 @@ impl RunWriter {
         mesh: &RunMesh,
         start: &State,
         force: bool,
-    ) -> crate::error::Result<Self> {
+    ) -> crate::io::Result<Self> {
         let shown = path.display().to_string();
         if path.exists() && !force {
-            return Err(Error::WouldOverwrite { path: shown });
+            return Err(IoError::WouldOverwrite { path: shown });
         }
         let p = shown.as_str();
         let file = h5::File::create(path).at(p, "create")?;
@@ -685,7 +685,7 @@ impl RunWriter {
     /// Reopens an existing run to append states (a resumed sweep). State groups and
     /// branch rows beyond `n_states` (a kill during a write) are removed, and the run
     /// is marked incomplete until [`RunWriter::finish`].
-    pub fn append(path: &Path) -> crate::error::Result<Self> {
+    pub fn append(path: &Path) -> crate::io::Result<Self> {
         let run = RunFile::open(path)?;
         if run.format_version() != FORMAT_VERSION {
             return Err(RunFileError::NotAppendable {
@@ -741,7 +741,7 @@ impl RunWriter {
     }
 
     /// Writes state `n_states` and flushes; returns its index.
-    pub fn append_state(&mut self, record: &StateRecord) -> crate::error::Result<usize> {
+    pub fn append_state(&mut self, record: &StateRecord) -> crate::io::Result<usize> {
         let p = self.path.clone();
         let p = p.as_str();
         let k = self.n_states();
@@ -802,19 +802,19 @@ impl RunWriter {
     }
 
     /// Marks the run complete (`complete = 1`) and closes the file.
-    pub fn finish(self) -> crate::error::Result<()> {
+    pub fn finish(self) -> crate::io::Result<()> {
         let p = self.path.as_str();
         set_attr(&self.file, "complete", &1u8).at(p, "mark complete")?;
         self.file.flush().at(p, "flush")?;
         Ok(())
     }
 
-    fn write_sidecar(&self) -> crate::error::Result<()> {
+    fn write_sidecar(&self) -> crate::io::Result<()> {
         write_atomically(
             &self.xdmf_path,
             xdmf::xdmf(&self.layout, &self.xdmf_states).as_bytes(),
         )
-        .map_err(|source| Error::Io {
+        .map_err(|source| IoError::Io {
             path: self.xdmf_path.display().to_string(),
             source,
         })
@@ -999,7 +999,7 @@ const HDF5_SIGNATURE: [u8; 8] = [0x89, b'H', b'D', b'F', b'\r', b'\n', 0x1a, b'\
 
 impl RunFile {
     /// Opens a run file, checking that it is one and that its version is readable.
-    pub fn open(path: &Path) -> crate::error::Result<Self> {
+    pub fn open(path: &Path) -> crate::io::Result<Self> {
         let shown = path.display().to_string();
         let p = shown.as_str();
         if !path.is_file() {
@@ -1088,7 +1088,7 @@ impl RunFile {
     }
 
     /// The sidecar's scalars of every finished state, from the branch table.
-    pub fn xdmf_scalars(&self) -> crate::error::Result<Vec<xdmf::StateScalarRow>> {
+    pub fn xdmf_scalars(&self) -> crate::io::Result<Vec<xdmf::StateScalarRow>> {
         let columns = self.branch()?;
         Ok((0..self.n_states)
             .map(|k| {
@@ -1115,7 +1115,7 @@ impl RunFile {
         self.complete
     }
 
-    pub fn mesh(&self) -> crate::error::Result<RunMesh> {
+    pub fn mesh(&self) -> crate::io::Result<RunMesh> {
         let p = self.path.as_str();
         let g = self.file.group("mesh").at(p, "open /mesh")?;
         let read_u32 = |n: &str| g.dataset(n)?.read_raw::<u32>();
@@ -1156,7 +1156,7 @@ impl RunFile {
     }
 
     /// The state the run started from (control points, γ, P).
-    pub fn start(&self) -> crate::error::Result<State> {
+    pub fn start(&self) -> crate::io::Result<State> {
         let p = self.path.as_str();
         let g = self.file.group("start").at(p, "open /start")?;
         Ok(read_state_core(&g).at(p, "read /start")?)
@@ -1164,7 +1164,7 @@ impl RunFile {
 
     /// Rebuilds the run's vesicle from its recipe and checks it against the stored
     /// reference control net (bitwise).
-    pub fn vesicle(&self) -> crate::error::Result<Vesicle> {
+    pub fn vesicle(&self) -> crate::io::Result<Vesicle> {
         let mesh = self.mesh()?;
         let input = TriMesh::new(mesh.input_points.clone(), mesh.input_faces.clone())?;
         let vesicle = vesicle_of(
@@ -1205,7 +1205,7 @@ impl RunFile {
     }
 
     /// State k: control points, γ, P, scalars and sampled surface.
-    pub fn state(&self, k: usize) -> crate::error::Result<StoredState> {
+    pub fn state(&self, k: usize) -> crate::io::Result<StoredState> {
         let g = self.state_group(k)?;
         let p = self.path.as_str();
         let what = format!("read state {k}");
@@ -1267,7 +1267,7 @@ impl RunFile {
     }
 
     /// Names of the arrays of state k.
-    pub fn field_names(&self, k: usize) -> crate::error::Result<Vec<String>> {
+    pub fn field_names(&self, k: usize) -> crate::io::Result<Vec<String>> {
         let g = self.state_group(k)?;
         Ok(g.member_names()
             .at(&self.path, &format!("list state {k}"))?)
@@ -1303,14 +1303,14 @@ impl RunFile {
     }
 
     /// The branch table: every column, rows for the finished states only.
-    pub fn branch(&self) -> crate::error::Result<Vec<BranchColumn>> {
+    pub fn branch(&self) -> crate::io::Result<Vec<BranchColumn>> {
         self.columns("branch", true)
     }
 
     /// The 1-D columns of `group`: with `per_state`, each has the attribute
     /// `first_state` and only the rows of finished states are kept; otherwise every
     /// row is (a table that is not one row per state).
-    fn columns(&self, group: &str, per_state: bool) -> crate::error::Result<Vec<BranchColumn>> {
+    fn columns(&self, group: &str, per_state: bool) -> crate::io::Result<Vec<BranchColumn>> {
         let p = self.path.as_str();
         let g = self.file.group(group).at(p, &format!("open /{group}"))?;
         let what = format!("read a column of /{group}");
@@ -1340,7 +1340,7 @@ impl RunFile {
     }
 
     /// The branch column `name`, or an error listing the columns the file has.
-    pub fn column(&self, name: &str) -> crate::error::Result<BranchColumn> {
+    pub fn column(&self, name: &str) -> crate::io::Result<BranchColumn> {
         let columns = self.branch()?;
         let available = columns
             .iter()
@@ -1361,7 +1361,7 @@ impl RunFile {
     /// the run): 1-D columns of equal length, one row per point, named like the
     /// branch columns (`vbar`, `energy`, ...) plus an integer `kind` (0 fold,
     /// 1 branch point, 2 crossing). `None` when the run has no such table.
-    pub fn special_points(&self) -> crate::error::Result<Option<Vec<BranchColumn>>> {
+    pub fn special_points(&self) -> crate::io::Result<Option<Vec<BranchColumn>>> {
         if !self.file.link_exists(SPECIAL_POINTS) {
             return Ok(None);
         }
@@ -1377,7 +1377,7 @@ impl RunFile {
 
     /// The annotation group `group` written by [`annotate`] (its scalar attributes and
     /// 1-D or 2-D float arrays), `None` if the file has none of that name.
-    pub fn annotation(&self, group: &str) -> crate::error::Result<Option<Annotation>> {
+    pub fn annotation(&self, group: &str) -> crate::io::Result<Option<Annotation>> {
         if !self.file.link_exists(group) {
             return Ok(None);
         }
@@ -1407,7 +1407,7 @@ impl RunFile {
     }
 
     /// One branch column as floats (all finished states that have it).
-    pub fn branch_column(&self, name: &str) -> crate::error::Result<Vec<f64>> {
+    pub fn branch_column(&self, name: &str) -> crate::io::Result<Vec<f64>> {
         Ok(self
             .branch()?
             .into_iter()
@@ -1434,14 +1434,14 @@ pub struct Annotation {
 /// original, so a reader sees the old file or the new one, never a mixture. A run not
 /// marked complete is refused: a writer may still be appending to it, and the rename
 /// would cut it off.
-pub fn annotate(path: &Path, group: &str, annotation: &Annotation) -> crate::error::Result<()> {
+pub fn annotate(path: &Path, group: &str, annotation: &Annotation) -> crate::io::Result<()> {
     let run = RunFile::open(path)?;
     let shown = run.path().to_string();
     if !run.is_complete() {
         return Err(RunFileError::Incomplete { path: shown }.into());
     }
     drop(run);
-    let io_error = |source| Error::Io {
+    let io_error = |source| IoError::Io {
         path: shown.clone(),
         source,
     };
@@ -1461,7 +1461,7 @@ fn write_annotation(
     shown: &str,
     group: &str,
     annotation: &Annotation,
-) -> crate::error::Result<()> {
+) -> crate::io::Result<()> {
     let what = format!("write /{group}");
     let file = h5::File::open_rw(temp).at(shown, &what)?;
     (|| -> h5::Result<()> {

@@ -28,7 +28,7 @@
 //! scene is also a base for parameter sweeps. Relative mesh paths are resolved against
 //! the scene file's folder, so a scene means the same from any working directory.
 
-use crate::error::{Error, Result};
+use super::error::{IoError, Result};
 use crate::model::Parameters;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -77,11 +77,11 @@ impl Scene {
     /// Reads and parses a scene; errors name the file and, for syntax and unknown or
     /// mistyped keys, the line and column.
     pub fn read(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let text = std::fs::read_to_string(path).map_err(|source| IoError::Io {
             path: path.display().to_string(),
             source,
         })?;
-        let mut scene = Scene::parse(&text).map_err(|message| Error::Scene {
+        let mut scene = Scene::parse(&text).map_err(|message| IoError::Scene {
             path: path.display().to_string(),
             message,
         })?;

@@ -9,7 +9,7 @@
 //! ([`RunFile::init_run`]).
 
 use super::{attr_names, get_attr, get_opt, get_str, set_attr, set_str, RunFile, RunWriter};
-use crate::error::Error;
+use crate::io::IoError;
 use hdf5_metno as h5;
 use std::path::{Component, Path, PathBuf};
 
@@ -101,7 +101,7 @@ pub struct TraceSegment {
 
 impl RunWriter {
     /// Records a trace segment that starts writing at the current state count.
-    pub fn begin_trace_segment(&self, segment: &TraceSegment) -> crate::error::Result<()> {
+    pub fn begin_trace_segment(&self, segment: &TraceSegment) -> crate::io::Result<()> {
         let p = self.path.as_str();
         (|| -> h5::Result<()> {
             let group = match self.file.group(TRACE_SEGMENTS) {
@@ -192,7 +192,7 @@ impl RunFile {
     /// The run file and state this run started from (`--init FILE:K`), resolved
     /// (module doc); `None` for a start from a shape or a file of format version 1
     /// (whose `init` holds the path as it was typed).
-    pub fn init_run(&self) -> crate::error::Result<Option<(PathBuf, usize)>> {
+    pub fn init_run(&self) -> crate::io::Result<Option<(PathBuf, usize)>> {
         let p = self.path.as_str();
         let run = resolve(&self.file, "init_run", Path::new(p)).map_err(|e| hdf5(p, e))?;
         let state = get_opt::<u64>(&self.file, "init_state").map_err(|e| hdf5(p, e))?;
@@ -201,7 +201,7 @@ impl RunFile {
 
     /// The trace segments that wrote to this run, in order (none for a `solve` run or
     /// a file of format version 1).
-    pub fn trace_segments(&self) -> crate::error::Result<Vec<TraceSegment>> {
+    pub fn trace_segments(&self) -> crate::io::Result<Vec<TraceSegment>> {
         let p = self.path.as_str();
         let Ok(group) = self.file.group(TRACE_SEGMENTS) else {
             return Ok(Vec::new());
@@ -228,7 +228,7 @@ impl RunFile {
     }
 }
 
-fn hdf5(path: &str, e: h5::Error) -> Error {
+fn hdf5(path: &str, e: h5::Error) -> IoError {
     super::RunFileError::Hdf5 {
         path: path.into(),
         what: "read the provenance".into(),

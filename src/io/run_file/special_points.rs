@@ -264,7 +264,7 @@ impl RunWriter {
     pub fn append_special_point(
         &mut self,
         record: &SpecialPointRecord,
-    ) -> crate::error::Result<usize> {
+    ) -> crate::io::Result<usize> {
         let p = self.path.clone();
         let p = p.as_str();
         let k = special_count(&self.file);
@@ -382,18 +382,19 @@ impl RunFile {
     }
 
     /// Special point k with its state, anchor, tangent and null vectors.
-    pub fn special_point(&self, k: usize) -> crate::error::Result<SpecialPointRecord> {
+    pub fn special_point(&self, k: usize) -> crate::io::Result<SpecialPointRecord> {
         let n = self.n_special_points();
         let p = self.path.as_str();
         if k >= n {
-            return Err(crate::error::Error::Parameter {
+            return Err(crate::checks::OutOfRange {
                 field: "branch_point",
                 value: k.to_string(),
                 allowed: match n {
                     0 => "none: the run has no special point",
                     _ => "0 ≤ K < the run's number of special points (vesicle trace --json lists them)",
                 },
-            });
+            }
+            .into());
         }
         let what = format!("read special point {k}");
         let table = self
