@@ -26,8 +26,10 @@
 //!     crossings of traced branches;
 //! 13. [`validation`]: independent references (axisymmetric fluid vesicles);
 //! 14. [`render`]: pictures and plots from plain arrays;
-//! 15. [`error`]: the crate-wide error, which every layer's own error converts into;
-//! 16. [`report`]: the validation studies behind `vesicle validate`.
+//! 15. [`error`]: the crate-wide error, which every layer's own error converts into.
+//!
+//! The validation studies behind `vesicle validate` are an application of this API
+//! and live in the program (src/studies), not here.
 //!
 //! # Example
 //!
@@ -82,5 +84,3 @@ pub mod validation;
 pub mod render;
 
 pub mod error;
-
-pub mod report;

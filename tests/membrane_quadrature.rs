@@ -2,7 +2,8 @@
 //! reduced`, src/model/mod.rs): its derivatives against finite differences, the
 //! patch test (a constant strain has the same energy under both rules), the absence
 //! of spurious zero-energy (hourglass) modes at an equilibrium, and convergence of a
-//! level-3 composite solve; the locking sequence itself behind `#[ignore]`.
+//! level-3 composite solve; the locking sequence itself is a test of the program
+//! (src/studies/stiff.rs) behind `#[ignore]`.
 
 mod common;
 
@@ -16,7 +17,6 @@ use vesicle::energy::Order;
 use vesicle::model::check::check_derivatives;
 use vesicle::model::Targets;
 use vesicle::model::{MembraneQuadrature, Parameters, Vesicle};
-use vesicle::report::stiff::{membrane_locking, LOCKING_TBARS, LOCKING_TOLERANCE};
 use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
 use vesicle::stability::Stability;
 
@@ -274,44 +274,4 @@ fn a_level_3_composite_converges_with_the_reduced_membrane() {
         v.reduced.energy(e.bending + e.strain),
         v.reduced.energy(e.strain)
     );
-}
-
-/// The locking sequence of src/report/stiff.rs on level 3, reduced membrane by
-/// default (4 minutes on one thread): prints Ē, E_strain and iterations per t̄.
-#[test]
-#[ignore]
-fn locking_sequence() {
-    // LOCKING_RULE=full gives the reference sequence with the same printout.
-    let level: u32 = std::env::var("LOCKING_LEVEL").map_or(3, |s| s.parse().unwrap());
-    let rule: MembraneQuadrature =
-        std::env::var("LOCKING_RULE").map_or(MembraneQuadrature::Reduced, |s| s.parse().unwrap());
-    let steps = membrane_locking(
-        level,
-        Parameters::default().quadrature_degree,
-        rule,
-        &LOCKING_TBARS,
-    )
-    .unwrap();
-    println!("level {level}, membrane quadrature {rule}, tolerance {LOCKING_TOLERANCE:e}");
-    println!("tbar  E  E_bend  E_strain  n_neg  iterations  lambda_min/lambda_max  solve_s");
-    for s in &steps {
-        match &s.result {
-            Ok(m) => println!(
-                "{:.0e} {:.6} {:.6} {:.3e} {} {} {:?} {:.1}",
-                s.parameters.tbar,
-                m.energy,
-                m.bending,
-                m.strain,
-                m.eq.n_neg,
-                s.iterations,
-                m.condition.as_ref().map(|c| (c.smallest, c.largest)),
-                s.wall_s
-            ),
-            Err(why) => println!(
-                "{:.0e} failed after {}: {why}",
-                s.parameters.tbar, s.iterations
-            ),
-        }
-    }
-    assert!(steps.iter().all(|s| s.result.is_ok()));
 }

@@ -1,12 +1,12 @@
-//! The machinery of the stiff-case study (vesicle::report::stiff) and the condition
-//! estimate it reports (vesicle::stability::Stability::condition), on level-2 meshes.
+//! The condition estimate the stiff-case study reports
+//! (vesicle::stability::Stability::condition), on level-2 meshes; the study's own
+//! machinery is tested beside it in the program (src/studies/stiff.rs).
 
 mod common;
 
 use common::dense::dense_eigenvalues;
 use common::states::{composite, fluid_to};
-use vesicle::model::{Parameters, Vesicle};
-use vesicle::report::stiff::{run_case, Start, StiffCase};
+use vesicle::model::Vesicle;
 use vesicle::solve::newton::{Equilibrium, NewtonSettings};
 use vesicle::stability::{Stability, LARGEST_TOLERANCE};
 
@@ -62,32 +62,4 @@ fn condition_grows_with_the_solid_stiffness() {
     let l2 = Stability::new(&v2).unwrap().largest(&eq2.state).unwrap().0;
     let ratio = l2 / l1;
     assert!((50.0..200.0).contains(&ratio), "λ_max {l1:e} → {l2:e}");
-}
-
-#[test]
-fn a_stiff_case_converges_soundly_with_a_condition_estimate() {
-    let case = StiffCase {
-        label: "level-2 composite".into(),
-        level: 2,
-        parameters: Parameters {
-            solid_fraction: Some(0.15),
-            tbar: 1e-2,
-            ..Parameters::default()
-        },
-        start: Start::FlatCap,
-        vbar: 0.95,
-    };
-    let outcome = run_case(&case).unwrap();
-    let m = outcome
-        .result
-        .as_ref()
-        .expect("the level-2 composite converges");
-    assert!(outcome.honest() && m.sound(), "{outcome:?}");
-    assert!(outcome.solid_faces > 0 && outcome.iterations > 0);
-    assert!((outcome.young - 1e4).abs() < 1e-6 * 1e4, "Y R²/B_f = β/t̄²");
-    assert!(m.eq.last.residual < 1e-10);
-    assert!(m.energy.is_finite() && m.energy > 1.0, "Ē = {}", m.energy);
-    let k = m.condition.as_ref().expect("a condition estimate");
-    assert!(k.kappa.is_finite() && k.kappa > 1.0, "{k:?}");
-    assert!(k.largest > 1e3 * k.smallest.abs(), "{k:?}");
 }

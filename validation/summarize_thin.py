@@ -279,7 +279,7 @@ print(
     "**Caveat: the rim.** The solid is the set of faces labelled on icosphere level 3, whose boundary "
     "zigzags; the folds of both patterns sit at its corners (pictures), and the energy difference "
     "between the two patterns (~1e-3 of Ē) is of the size of the rim's effect on Ē (the membrane-locking "
-    "sequence of `vesicle validate --only stiff-cases`, module doc of `vesicle::report::stiff`, "
+    "sequence of `vesicle validate --only stiff-cases`, module doc of src/studies/stiff.rs, "
     "reaches t̄ = 1e-3 on a level-4 vesicle with its own, smoother rim; compare its Ē at v̄ = 0.95 "
     "with the level-4 start above). Which pattern wins, "
     "and at which γ̄, may therefore depend on the rim; a rim labelled on level 5 (start at "

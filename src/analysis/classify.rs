@@ -45,7 +45,7 @@
 //!   ⟨q⟩ < 0.5, were called crumples, after wrinkles and before the cap, where the
 //!   paper has only wrinkles; the crumples its test 2 finds there are the strong,
 //!   alternating K of the rim wrinkles. Added after the level-4 inflations of
-//!   vesicle::report::inflation (Φ = 0.08, t̄ = 1e-3), whose fading wrinkles at
+//!   the inflation study of `vesicle validate` (Φ = 0.08, t̄ = 1e-3), whose fading wrinkles at
 //!   γ̃ = 0.13–0.19 (E_strain/E = 0.83–0.90, ⟨m⟩ = 10, ⟨q⟩ = 0.35–0.48 below the
 //!   periodicity threshold: the icosphere's five-fold pole puts power into m = 5, 15)
 //!   fell through to the rim count and were called polygonal folds; the folds of the

@@ -53,8 +53,11 @@ use vesicle::io::run_file::{
 };
 use vesicle::io::Scene;
 use vesicle::mesh::{read_mesh, TriMesh};
+use vesicle::model::State;
 use vesicle::model::{check_reduced_volume, Parameters, SurfaceSampler, Vesicle};
-use vesicle::model::{State, Targets};
+use vesicle::solve::march::{
+    march, Anchoring, Attempt, Control, Course, MarchError, Policy, Start as MarchStart,
+};
 use vesicle::solve::newton::{Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver};
 use vesicle::subdivision::refine::subdivide_points;
 
@@ -630,7 +633,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         // Only a malformed sparsity pattern fails here: a bug, but still not a panic.
         refused("mesh", e, "a mesh whose Hessian pattern can be factored")
     })?;
-    let mut current = match &origin.start {
+    let start = match &origin.start {
         StartState::Exact(state)
         | StartState::Stored(state, ..)
         | StartState::Subdivided(state, _) => state.clone(),
@@ -643,7 +646,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             &origin,
             out,
             (tolerance, max_iterations),
-            &current,
+            &start,
             args.force,
         )?),
     };
@@ -665,38 +668,31 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         .filter(|v| origin.done.contains(v))
         .collect();
     let mut solved: Vec<Solved> = Vec::new();
-    for (i, &vbar) in todo.iter().enumerate() {
-        let t = Instant::now();
-        let targets = Targets {
-            fluid_area: vesicle.fluid_area_target,
-            volume: vesicle.reduced.volume_at(vbar),
-        };
-        let result = match &origin.start {
-            StartState::Stored(_, anchor, solved_at) if i == 0 && *solved_at == vbar => {
-                solver.restart(current.clone(), anchor, targets)
-            }
-            _ => solver.solve(current.clone(), targets),
-        };
-        let eq = match result {
-            Ok(eq) => eq,
-            Err(failure) => {
-                if let (Some(w), Some(out)) = (&writer, &args.out) {
-                    let _ = writeln!(
-                        std::io::stderr(),
-                        "{} keeps its {} finished states (incomplete; --resume continues it)",
-                        shown(out),
-                        w.n_states()
-                    );
-                }
-                return Err(failure.into());
-            }
-        };
+    // One solve per v̄, each from the previous equilibrium with a fresh anchor; the
+    // first an exact restart when the stored state was solved at that v̄.
+    let anchor = match &origin.start {
+        StartState::Stored(_, anchor, solved_at) if todo.first() == Some(solved_at) => {
+            Some(anchor.clone())
+        }
+        _ => None,
+    };
+    let course = Course::Given {
+        from: MarchStart {
+            state: start,
+            anchor,
+        },
+        targets: todo,
+    };
+    let policy = Policy::single(Attempt::new(Anchoring::Fresh, None));
+    let mut t = Instant::now();
+    let marched = march(&mut solver, course, &policy, |reached| {
+        let (vbar, eq) = (reached.vbar, &reached.eq);
         let solve_s = t.elapsed().as_secs_f64();
         let t_write = Instant::now();
-        let scalars = StateScalars::of(vesicle, &eq, vbar);
+        let scalars = StateScalars::of(vesicle, eq, vbar);
         let index = match (&mut writer, &sampler) {
             (Some(w), Some(sampler)) => {
-                let record = StateRecord::new(vesicle, sampler, &eq, vbar)?;
+                let record = StateRecord::new(vesicle, sampler, eq, vbar)?;
                 Some(w.append_state(&record)?)
             }
             _ => None,
@@ -713,14 +709,33 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             scalars.iterations,
             1e3 * write_s
         );
-        current = eq.state.clone();
         solved.push(Solved {
             index,
             scalars,
-            eq,
+            eq: eq.clone(),
             solve_s,
             write_s,
         });
+        t = Instant::now();
+        Ok::<_, Error>(Control::Continue)
+    });
+    match marched {
+        Ok(_) => {}
+        Err(MarchError::Observer(e)) => return Err(e.into()),
+        Err(MarchError::Step(failure)) => {
+            if let (Some(w), Some(out)) = (&writer, &args.out) {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "{} keeps its {} finished states (incomplete; --resume continues it)",
+                    shown(out),
+                    w.n_states()
+                );
+            }
+            let failure = failure
+                .into_last_failure()
+                .expect("a march of single attempts fails with a solve's failure");
+            return Err(failure.into());
+        }
     }
     let n_stored = writer.as_ref().map(RunWriter::n_states);
     if let Some(w) = writer {

@@ -1,16 +1,17 @@
-//! `vesicle validate`: runs the validation studies of [`vesicle::report`] and writes
+//! `vesicle validate`: runs the validation studies of [`crate::studies`] and writes
 //! validation/RESULTS.md (or `-o FILE`), atomically, refusing to replace an existing
 //! file without `--force`. The file records when, on what machine (cores) and with
 //! which command and commit it was made, and each study's verdict against its stated
 //! tolerance; the exit code is non-zero when any study fails.
 
 use super::{shown, Report};
-use clap::{Args, ValueEnum};
+use crate::studies::{self, Section};
+use clap::{ArgAction, Args, ValueEnum};
+use log::LevelFilter;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 use vesicle::error::{Error, Result};
-use vesicle::report::{self, Section};
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Suite {
@@ -19,7 +20,7 @@ pub enum Suite {
     Quick,
     /// Also level 6 geometry, fluid branches at levels 3-4, three t̄ of the composite
     /// with v̄*, the stiff cases and the mesh-convergence study (about an hour on 2
-    /// cores, more with level 6 in VESICLE_CONVERGENCE_LEVELS).
+    /// cores, more with level 6 in --convergence-levels).
     Full,
 }
 
@@ -47,6 +48,29 @@ pub struct ValidateArgs {
     /// JSON summary, e.g. composite-states).
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     only: Vec<String>,
+    /// Icosphere levels of the convergence study: at least three consecutive,
+    /// increasing levels in 2..=7, comma-separated [default: 3,4,5].
+    #[arg(long, env = CONVERGENCE_LEVELS, value_name = "LEVELS")]
+    convergence_levels: Option<String>,
+    /// Icosphere level of the inflation study, in 3..=6 [default: 4].
+    #[arg(long, env = INFLATION_LEVEL, value_name = "LEVEL")]
+    inflation_level: Option<String>,
+    /// Thicknesses t̄ of the inflation's wrinkle-number series, each in [1e-5, 0.1],
+    /// comma-separated [default: 1e-2,3e-3,1e-3].
+    #[arg(long, env = INFLATION_TBARS, value_name = "TBARS")]
+    inflation_tbars: Option<String>,
+    /// The studies' progress on standard error: off, error, warn, info, debug or trace.
+    #[arg(long = "log", env = "VESICLE_LOG", value_name = "LEVEL", default_value = "info", value_parser = log_level)]
+    log: LevelFilter,
+    /// More progress than --log (each -v one level more).
+    #[arg(short, long, action = ArgAction::Count)]
+    verbose: u8,
+}
+
+/// A `log` level by name (any case).
+fn log_level(name: &str) -> std::result::Result<LevelFilter, String> {
+    name.parse()
+        .map_err(|_| "one of off, error, warn, info, debug, trace".to_string())
 }
 
 /// A study to run: its name (as in `--only` and the JSON summary), its heading, what
@@ -66,17 +90,18 @@ struct Study {
     what: &'static str,
 }
 
-/// The environment variable with the icosphere levels of the convergence study.
+/// The environment variables that stand for the study-size options (an error
+/// names both, whichever the value came from).
 const CONVERGENCE_LEVELS: &str = "VESICLE_CONVERGENCE_LEVELS";
 const INFLATION_LEVEL: &str = "VESICLE_INFLATION_LEVEL";
 const INFLATION_TBARS: &str = "VESICLE_INFLATION_TBARS";
 
 /// The thicknesses of the inflation's wrinkle-number series (Φ = 0.15): 1e-2, 3e-3
-/// and 1e-3 unless the environment variable names others (comma-separated, each in
+/// and 1e-3 unless the option (or its environment variable) names others (comma-separated, each in
 /// [1e-5, 0.1]). 3e-4 is left out by default: on level 4 its crumpled states took
 /// 60-244 Newton iterations each above γ̃ = 7e-4 (the session-5 run), hours on 2
 /// cores, and level 4 already reaches its net's wrinkle-number limit at 1e-3.
-fn inflation_tbars(value: Option<String>) -> Result<Vec<f64>> {
+fn inflation_tbars(value: Option<&str>) -> Result<Vec<f64>> {
     let Some(value) = value else {
         return Ok(vec![1e-2, 3e-3, 1e-3]);
     };
@@ -92,40 +117,40 @@ fn inflation_tbars(value: Option<String>) -> Result<Vec<f64>> {
     match tbars {
         Some(t) if !t.is_empty() => Ok(t),
         _ => Err(Error::Parameter {
-            field: INFLATION_TBARS,
-            value,
+            field: "--inflation-tbars (VESICLE_INFLATION_TBARS)",
+            value: value.to_string(),
             allowed: "comma-separated thicknesses t̄ in [1e-5, 0.1] (e.g. 1e-2,3e-3,1e-3,3e-4)",
         }),
     }
 }
 
-/// The inflation study's icosphere level: 4 unless the environment variable names
+/// The inflation study's icosphere level: 4 unless the option (or its environment variable) names
 /// another in 3..=6 (level 5 takes about 7 times as long as 4).
-fn inflation_level(value: Option<String>) -> Result<u32> {
+fn inflation_level(value: Option<&str>) -> Result<u32> {
     let Some(value) = value else {
         return Ok(4);
     };
     match value.trim().parse::<u32>() {
         Ok(l) if (3..=6).contains(&l) => Ok(l),
         _ => Err(Error::Parameter {
-            field: INFLATION_LEVEL,
-            value,
+            field: "--inflation-level (VESICLE_INFLATION_LEVEL)",
+            value: value.to_string(),
             allowed: "an icosphere level in 3..=6",
         }),
     }
 }
 
-/// The convergence study's levels: 3, 4, 5 unless the environment variable names
+/// The convergence study's levels: 3, 4, 5 unless the option (or its environment variable) names
 /// others (comma-separated, consecutive and increasing, at least three: the observed
 /// order needs three levels).
-fn convergence_levels(value: Option<String>) -> Result<Vec<u32>> {
+fn convergence_levels(value: Option<&str>) -> Result<Vec<u32>> {
     let Some(value) = value else {
         return Ok(vec![3, 4, 5]);
     };
     let bad = || {
         Error::Parameter {
-        field: CONVERGENCE_LEVELS,
-        value: value.clone(),
+        field: "--convergence-levels (VESICLE_CONVERGENCE_LEVELS)",
+        value: value.to_string(),
         allowed: "at least three consecutive increasing icosphere levels in 2..=7, comma-separated (e.g. 3,4,5,6)",
     }
     };
@@ -165,13 +190,14 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         (&[3], &[0.9])
     };
     let composite_tbars: &[f64] = if full { &[1e-1, 1e-2, 1e-3] } else { &[1e-2] };
-    let convergence_levels = convergence_levels(std::env::var(CONVERGENCE_LEVELS).ok())?;
+    crate::logger::install(crate::logger::raised(args.log, args.verbose));
+    let convergence_levels = convergence_levels(args.convergence_levels.as_deref())?;
     let convergence_figure = path
         .parent()
         .unwrap_or(std::path::Path::new(""))
         .join("figures/convergence-error-vs-time.png");
-    let inflation_level = inflation_level(std::env::var(INFLATION_LEVEL).ok())?;
-    let inflation_tbars = inflation_tbars(std::env::var(INFLATION_TBARS).ok())?;
+    let inflation_level = inflation_level(args.inflation_level.as_deref())?;
+    let inflation_tbars = inflation_tbars(args.inflation_tbars.as_deref())?;
     let results_dir = path
         .parent()
         .unwrap_or(std::path::Path::new(""))
@@ -180,43 +206,43 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         Plan {
             full_only: false,
             name: "sphere-geometry",
-            run: Box::new(move || report::sphere_geometry(3..=top)),
+            run: Box::new(move || studies::sphere_geometry(3..=top)),
             title: "Loop limit surface of icospheres (vertices on the unit sphere)",
             what: "Gauss–Bonnet ∫K dA/4π must be 1 to quadrature accuracy (|error| < 1e-6 from level 4 on); the bending integral ∫(2H)² dA/16π tends to 1 (the sphere's Willmore energy) at the observed order shown; area and volume of the limit surface tend to 4π and 4π/3 (the limit surface of a net on the unit sphere lies inside it, by O(h²)). The icosphere control net is not the best net for a sphere: its limit surface carries curvature ripples along the icosahedron's edges (spacing kinks of the midpoint refinement), which is why the order is about 1; a relaxed (equilibrium) net converges faster (see the solver results). Run times: building the basis tables and integrating, 2 threads.",
         },
         Plan {
             full_only: false,
             name: "quadrature",
-            run: Box::new(report::quadrature_study),
+            run: Box::new(studies::quadrature_study),
             title: "Quadrature: Gauss–Bonnet on a rough sphere (level 4, 5% random displacement)",
             what: "∫K dA/4π − 1 by rule degree and by composite depth at extraordinary elements. The surface is the same in every cell, so every deviation is quadrature error; the default (degree 6, depth 3) must be below 1e-6.",
         },
         Plan {
             full_only: false,
             name: "derivatives",
-            run: Box::new(report::derivative_checks),
+            run: Box::new(studies::derivative_checks),
             title: "Exact derivatives of the assembled energies",
             what: "Largest relative error over 3 random directions of each term's gradient (against Richardson-extrapolated central differences, relative to ‖∇F‖‖d‖) and Hessian (against central differences of the gradient, relative to ‖∇²F d‖), on randomly displaced states (2% of R) with regular and extraordinary elements. Must be below 1e-7. The density-level derivatives are also checked against automatic differentiation (num-dual) to 1e-12 in tests/energy_density.rs.",
         },
         Plan {
             full_only: false,
             name: "fluid-branches",
-            run: Box::new(move || report::fluid_branches(fluid_levels, fluid_vbars)),
+            run: Box::new(move || studies::fluid_branches(fluid_levels, fluid_vbars)),
             title: "Fluid vesicles: Newton equilibria against the axisymmetric reference",
             what: "Pure fluid, zero spontaneous curvature. Each state is solved from an ellipsoid (prolate aspect 1.5, oblate 0.6) of the same area directly at the target v̄ (no continuation yet), as the nearest stationary point (the oblate is unstable above v̄ ≈ 0.75, to a pair of m = 2 modes; n_neg, counted by vesicle::stability, reports it), to a relative residual below 1e-10; Ē against the independent axisymmetric solution of vesicle::validation::axisymmetric (48 sine modes, converged to ~1e-14). 2γ̄ − P̄v̄ vanishes for an exact equilibrium of a scale-invariant energy; here it is bounded by the tangential residual the fluid's stabilization carries. A solve that fails, or lands on another branch, is listed as it is. Every solve must converge.",
         },
         Plan {
             full_only: false,
             name: "composite-states",
-            run: Box::new(move || report::composite_states(3, composite_tbars, &[0.85, 0.95])),
+            run: Box::new(move || studies::composite_states(3, composite_tbars, &[0.85, 0.95])),
             title: "Composite vesicles: Newton equilibria from the flat cap, and the zero-pressure state v̄*",
-            what: "Φ = 0.15, β = 1, ν = 1/3, icosphere level 3 (642 control points). v̄ = 0.95 is solved from the flat-cap shape by the minimizing Newton solver; other v̄ by a sweep of warm-started solves (steps ≤ 0.02) from it; v̄* (P̄ = 0) by an upward sweep and the regula falsi on P̄(v̄) to |P̄| < 1e-2 (method and measurements: module doc of vesicle::report::composite). Every solve must converge to a relative residual below 1e-10 with the solid's area within 1% of its reference. n_neg counts the negative eigenvalues of the constrained Hessian on normal displacements of the fluid (vesicle::stability).",
+            what: "Φ = 0.15, β = 1, ν = 1/3, icosphere level 3 (642 control points). v̄ = 0.95 is solved from the flat-cap shape by the minimizing Newton solver; other v̄ by a sweep of warm-started solves (steps ≤ 0.02) from it; v̄* (P̄ = 0) by an upward sweep and the regula falsi on P̄(v̄) to |P̄| < 1e-2 (method and measurements: module doc of src/studies/composite.rs). Every solve must converge to a relative residual below 1e-10 with the solid's area within 1% of its reference. n_neg counts the negative eigenvalues of the constrained Hessian on normal displacements of the fluid (vesicle::stability).",
         },
         Plan {
             full_only: true,
             name: "fluid-traces",
             run: Box::new(|| {
-                report::fluid_traces(4, std::path::Path::new("validation/figures/fluid-traces-4.png"))
+                studies::fluid_traces(4, std::path::Path::new("validation/figures/fluid-traces-4.png"))
             }),
             title: "Fluid branches traced by pseudo-arclength continuation, with stability and the prolate/oblate crossing",
             what: "Icosphere level 4 (2562 control points). `vesicle trace` (the library's trace_vesicle, ds_max = 0.03) from v̄ = 0.97 down to 0.6 (prolate) and 0.55 (oblate), each started from an ellipsoid in the stationary mode; every accepted state against the axisymmetric reference (48 modes); n_neg the physical count along the branch; branch points located where it changes; the crossing of the two branches' energies by cubic Hermite interpolation (dĒ/dv̄ = P̄/6) against the reference crossing. Tolerances: energies within 1e-4, crossing within 1e-4 in v̄, the prolate stable throughout, the oblate's m = 2 pair found (n_neg 2 → 0). Wall times with the header's thread count and other work on the machine (noisy).",
@@ -224,22 +250,22 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         Plan {
             full_only: true,
             name: "stiff-cases",
-            run: Box::new(|| report::stiff_cases(3)),
+            run: Box::new(|| studies::stiff_cases(3)),
             title: "Stiff and extreme cases of the Newton solver, condition estimates and membrane locking",
-            what: "Icosphere level 3 (Φ = 0.01 on level 4: level 3 gives it too few solid faces); composites Φ = 0.15, β = 1, t̄ = 1e-2, ν = 1/3 from the flat cap unless the case says otherwise, fluids from a near-spherical ellipsoid; one minimizing solve each, as `vesicle solve` does. Each case must converge to a sound state (finite numbers, relative residual below 1e-10, the solid's area within 1% of its reference or at the linear-elastic strain) or fail with the solver's typed reason, never with a non-finite number. κ = λ_max/min|λ| of the constrained, mass-weighted physical Hessian (the operator of the stability analysis; λ_max by Lanczos, min|λ| from the certified lowest eigenvalues, in B_f/R⁴), computed for every converged state. The deflated composite also by a sweep of warm-started minimizing solves from v̄ = 0.95 in steps of 0.05 (its last converged state and its failure, if any). Membrane locking: the composite roll (v̄ = 0.95) followed from t̄ = 1e-2 (from the flat cap) down to 1e-5 on level 3 (with the full membrane rule and with the reduced, one-point rule of `--membrane-quadrature reduced`, the remedy) and to 1e-4 on level 4 by warm-started minimizing solves, each to a relative residual of 1e-6 (the round-off floor of thin solids lies above 1e-10); a locking-free discretization keeps Ē bounded with E_strain → 0 as t̄ → 0, locking shows as E_strain and Ē growing as t̄ falls, less on the finer mesh. Method and discussion: module doc of vesicle::report::stiff.",
+            what: "Icosphere level 3 (Φ = 0.01 on level 4: level 3 gives it too few solid faces); composites Φ = 0.15, β = 1, t̄ = 1e-2, ν = 1/3 from the flat cap unless the case says otherwise, fluids from a near-spherical ellipsoid; one minimizing solve each, as `vesicle solve` does. Each case must converge to a sound state (finite numbers, relative residual below 1e-10, the solid's area within 1% of its reference or at the linear-elastic strain) or fail with the solver's typed reason, never with a non-finite number. κ = λ_max/min|λ| of the constrained, mass-weighted physical Hessian (the operator of the stability analysis; λ_max by Lanczos, min|λ| from the certified lowest eigenvalues, in B_f/R⁴), computed for every converged state. The deflated composite also by a sweep of warm-started minimizing solves from v̄ = 0.95 in steps of 0.05 (its last converged state and its failure, if any). Membrane locking: the composite roll (v̄ = 0.95) followed from t̄ = 1e-2 (from the flat cap) down to 1e-5 on level 3 (with the full membrane rule and with the reduced, one-point rule of `--membrane-quadrature reduced`, the remedy) and to 1e-4 on level 4 by warm-started minimizing solves, each to a relative residual of 1e-6 (the round-off floor of thin solids lies above 1e-10); a locking-free discretization keeps Ē bounded with E_strain → 0 as t̄ → 0, locking shows as E_strain and Ē growing as t̄ falls, less on the finer mesh. Method and discussion: module doc of src/studies/stiff.rs.",
         },
         Plan {
             full_only: true,
             name: "convergence",
-            run: Box::new(move || report::convergence(&convergence_levels, &convergence_figure)),
+            run: Box::new(move || studies::convergence(&convergence_levels, &convergence_figure)),
             title: "Error against run time: mesh convergence of Ē, γ̄ and P̄",
-            what: "A pure-fluid prolate at v̄ = 0.8 (from the aspect-1.5 ellipsoid, stationary mode, as in the fluid branches) and a composite Φ = 0.15, t̄ = 1e-2, β = 1 at v̄ = 0.95 (the coarsest level from the flat cap, minimizing: the stable, roll-like state the minimizer reaches by escaping the axisymmetric saddle, which is the physical one; each finer level is the coarser one Loop-subdivided, its solid rim and reference unchanged, solved from the coarser equilibrium; every level must reach n_neg = 0 and the same shape class), the fluid's levels solved independently, on icosphere levels 3-5 (set VESICLE_CONVERGENCE_LEVELS=3,4,5,6 for level 6). Errors against the axisymmetric reference (fluid only) and the Richardson extrapolation of the three finest levels, the observed order p = log₂ of the ratio of successive differences (levels halve h), the wall time of each solve alone (the composite's: of its solves up to that level) (method: module doc of vesicle::report::convergence). Tolerances: see the verdict below the tables.",
+            what: "A pure-fluid prolate at v̄ = 0.8 (from the aspect-1.5 ellipsoid, stationary mode, as in the fluid branches) and a composite Φ = 0.15, t̄ = 1e-2, β = 1 at v̄ = 0.95 (the coarsest level from the flat cap, minimizing: the stable, roll-like state the minimizer reaches by escaping the axisymmetric saddle, which is the physical one; each finer level is the coarser one Loop-subdivided, its solid rim and reference unchanged, solved from the coarser equilibrium; every level must reach n_neg = 0 and the same shape class), the fluid's levels solved independently, on icosphere levels 3-5 (--convergence-levels 3,4,5,6, or VESICLE_CONVERGENCE_LEVELS, for level 6). Errors against the axisymmetric reference (fluid only) and the Richardson extrapolation of the three finest levels, the observed order p = log₂ of the ratio of successive differences (levels halve h), the wall time of each solve alone (the composite's: of its solves up to that level) (method: module doc of src/studies/convergence.rs). Tolerances: see the verdict below the tables.",
         },
         Plan {
             full_only: true,
             name: "inflation",
             run: Box::new(move || {
-                report::inflation_study(
+                studies::inflation_study(
                     &[0.03, 0.08, 0.15],
                     1e-3,
                     &inflation_tbars,
@@ -249,7 +275,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
                 )
             }),
             title: "Inflation at t̄ = 1e-3: the far-from-threshold wrinkle law and the pattern sequence",
-            what: "Φ = 0.03, 0.08, 0.15, β = 1, ν = 1/3, t̄ = 1e-3 (γ̃ = t̄²γ̄/(βΦ)). Each vesicle starts from the flat cap on icosphere level 3 at v̄ = 0.95, is Loop-refined to the study's level (4; VESICLE_INFLATION_LEVEL=5 for level 5), deflated to v̄ = 0.9 and then inflated by minimizing solves, each warm-started at the previous state, with v̄ steps of 0.0025 (halving the distance to v̄ = 1 within it) while γ̄ < 1 and above that chosen to raise log₁₀γ̃ by 0.1, until γ̃ ≥ 0.6 (v̄ passes 1: the solid stretches). Every state is analysed as `vesicle analyze` does and written to validation/runs/inflation-Φ-t̄-levelL.h5 (not committed). The measured L/W (slope threshold 0.05 of vesicle::analysis::deflection, fixed before this comparison) against the FFT law L/W = 1 − (γ̃/0.4)^{1/5}, which has no free parameter; the resolution of L/W is h/W, the mean control-edge length of the solid over its radius. The wrinkle number: the same inflation at Φ = 0.15 for t̄ = 1e-2, 3e-3 and 1e-3 (VESICLE_INFLATION_TBARS=1e-2,3e-3,1e-3,3e-4 adds 3e-4, hours on level 4). The labelled gallery of the classes is drawn from these runs by `python3 validation/gallery.py` (validation/GALLERY.md). Method and measurements: module doc of vesicle::report::inflation.",
+            what: "Φ = 0.03, 0.08, 0.15, β = 1, ν = 1/3, t̄ = 1e-3 (γ̃ = t̄²γ̄/(βΦ)). Each vesicle starts from the flat cap on icosphere level 3 at v̄ = 0.95, is Loop-refined to the study's level (4; --inflation-level 5, or VESICLE_INFLATION_LEVEL, for level 5), deflated to v̄ = 0.9 and then inflated by minimizing solves, each warm-started at the previous state, with v̄ steps of 0.0025 (halving the distance to v̄ = 1 within it) while γ̄ < 1 and above that chosen to raise log₁₀γ̃ by 0.1, until γ̃ ≥ 0.6 (v̄ passes 1: the solid stretches). Every state is analysed as `vesicle analyze` does and written to validation/runs/inflation-Φ-t̄-levelL.h5 (not committed). The measured L/W (slope threshold 0.05 of vesicle::analysis::deflection, fixed before this comparison) against the FFT law L/W = 1 − (γ̃/0.4)^{1/5}, which has no free parameter; the resolution of L/W is h/W, the mean control-edge length of the solid over its radius. The wrinkle number: the same inflation at Φ = 0.15 for t̄ = 1e-2, 3e-3 and 1e-3 (--inflation-tbars 1e-2,3e-3,1e-3,3e-4, or VESICLE_INFLATION_TBARS, adds 3e-4, hours on level 4). The labelled gallery of the classes is drawn from these runs by `python3 validation/gallery.py` (validation/GALLERY.md). Method and measurements: module doc of src/studies/inflation.rs.",
         },
     ];
     for name in &args.only {
@@ -406,13 +432,11 @@ mod tests {
     fn convergence_levels_default_and_refusals() {
         assert_eq!(convergence_levels(None).unwrap(), vec![3, 4, 5]);
         assert_eq!(
-            convergence_levels(Some("3, 4,5,6".into())).unwrap(),
+            convergence_levels(Some("3, 4,5,6")).unwrap(),
             vec![3, 4, 5, 6]
         );
         for bad in ["3,4", "3,5,6", "5,4,3", "6,7,8", "1,2,3", "3,x,5", ""] {
-            let err = convergence_levels(Some(bad.into()))
-                .unwrap_err()
-                .to_string();
+            let err = convergence_levels(Some(bad)).unwrap_err().to_string();
             assert!(err.contains("VESICLE_CONVERGENCE_LEVELS"), "{bad}: {err}");
         }
     }
@@ -421,11 +445,11 @@ mod tests {
     fn inflation_thicknesses_default_and_refusals() {
         assert_eq!(inflation_tbars(None).unwrap(), vec![1e-2, 3e-3, 1e-3]);
         assert_eq!(
-            inflation_tbars(Some("1e-2, 3e-4".into())).unwrap(),
+            inflation_tbars(Some("1e-2, 3e-4")).unwrap(),
             vec![1e-2, 3e-4]
         );
         for bad in ["", "1e-2,,3e-4", "0", "1e-6", "0.2", "NaN", "x"] {
-            let err = inflation_tbars(Some(bad.into())).unwrap_err().to_string();
+            let err = inflation_tbars(Some(bad)).unwrap_err().to_string();
             assert!(err.contains("VESICLE_INFLATION_TBARS"), "{bad}: {err}");
         }
     }

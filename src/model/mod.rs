@@ -14,7 +14,7 @@
 //! A pure-fluid vesicle has no [`SolidPart`] and builds no solid data at all.
 //!
 //! # Reduced integration of the membrane (`membrane_quadrature = reduced`)
-//! Against membrane locking of thin solids (src/report/stiff.rs) the strain energy
+//! Against membrane locking of thin solids (the stiff-case study of `vesicle validate`, src/studies/stiff.rs) the strain energy
 //! alone may be integrated with one point per element — Dunavant degree 1, the
 //! centroid, composite towards extraordinary corners as the main rule (one point per
 //! piece) — while bending, areas and volume keep the main rule (bending needs it:

@@ -6,12 +6,14 @@
 //! - [`newton`]: the globalized Newton driver on it, with stabilization levels;
 //! - [`escape`]: leaving saddles along negative curvature;
 //! - [`drive`]: the homotopy on the constraint targets for distant targets;
+//! - [`march`]: sequences of solves in v̄ (step rule, fallback policy, typed failures);
 //! - [`trace`]: the vesicle as a continuation problem in v̄, for
 //!   [`crate::numerics::continuation`].
 
 pub mod drive;
 pub mod escape;
 pub mod kkt;
+pub mod march;
 pub mod newton;
 pub mod stabilization;
 pub mod trace;

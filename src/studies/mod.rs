@@ -8,28 +8,67 @@ pub mod inflation;
 pub mod stiff;
 mod traces;
 
-use crate::error::Result;
-use crate::mesh::icosphere;
-use crate::model::check::check_derivatives;
-use crate::model::Targets;
-use crate::model::{Parameters, Vesicle};
-use crate::numerics::random::SplitMix;
-use crate::solve::newton::{Equilibrium, Failure, Mode, NewtonSettings, NewtonSolver};
-use crate::subdivision::SurfaceIntegrals;
-use crate::subdivision::{LoopSurface, TriangleRule};
 pub use composite::composite_states;
-pub use convergence::{convergence, richardson, Extrapolation};
+pub use convergence::convergence;
 pub use inflation::inflation_study;
 use nalgebra::Vector3;
 use std::fmt::Write;
 use std::time::Instant;
 pub use stiff::stiff_cases;
 pub use traces::fluid_traces;
+use vesicle::error::Result;
+use vesicle::mesh::icosphere;
+use vesicle::model::check::check_derivatives;
+use vesicle::model::Targets;
+use vesicle::model::{Parameters, Vesicle};
+use vesicle::numerics::random::SplitMix;
+use vesicle::solve::march::StepFailure;
+use vesicle::solve::newton::{Equilibrium, Failure, Mode, NewtonSettings, NewtonSolver};
+use vesicle::subdivision::SurfaceIntegrals;
+use vesicle::subdivision::{LoopSurface, TriangleRule};
+
+/// Why a study has no state where it wanted one (written into its table; the study
+/// goes on and its verdict counts the failure).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StudyError {
+    #[error(transparent)]
+    Solve(#[from] Failure),
+    #[error(transparent)]
+    March(#[from] StepFailure),
+    #[error(transparent)]
+    Factor(#[from] vesicle::numerics::linear::FactorError),
+    #[error(transparent)]
+    Stability(#[from] vesicle::stability::StabilityError),
+    /// A failure in a named stage of a study's protocol.
+    #[error("{stage}: {source}")]
+    Stage {
+        stage: String,
+        source: Box<StudyError>,
+    },
+    #[error("P̄ keeps its sign up to v̄ = {0}")]
+    NoPressureRoot(f64),
+    #[error("the root search on P̄(v̄) did not reach |P̄| < {tolerance} in {solves} solves")]
+    PressureRootNotReached { tolerance: f64, solves: usize },
+    #[error("v̄ would pass {0}")]
+    VolumeBound(f64),
+    #[error("{0} states")]
+    StateLimit(usize),
+}
+
+impl StudyError {
+    /// This failure as the failure of `stage`.
+    pub fn in_stage(self, stage: impl Into<String>) -> Self {
+        StudyError::Stage {
+            stage: stage.into(),
+            source: Box::new(self),
+        }
+    }
+}
 
 /// Creates the directory `path` is to be written in, if it is missing.
 pub(crate) fn create_parent(path: &std::path::Path) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| crate::error::Error::Io {
+        std::fs::create_dir_all(dir).map_err(|source| vesicle::error::Error::Io {
             path: dir.display().to_string(),
             source,
         })?;
@@ -42,7 +81,7 @@ pub(crate) fn create_parent(path: &std::path::Path) -> Result<()> {
 /// figure that cannot be drawn (e.g. no finite point) is said so in its place.
 pub(crate) fn embed_figure(
     md: &mut String,
-    figure: &crate::render::plot::Figure,
+    figure: &vesicle::render::plot::Figure,
     path: &std::path::Path,
     alt: &str,
 ) -> Result<()> {
@@ -243,13 +282,13 @@ fn fluid_state(level: u32, aspect: f64, vbar: f64) -> Result<FluidState> {
 }
 
 /// Pure-fluid prolate and oblate equilibria on icospheres against the independent
-/// axisymmetric reference ([`crate::validation::axisymmetric`], 48 modes): relative
+/// axisymmetric reference ([`vesicle::validation::axisymmetric`], 48 modes): relative
 /// energy error per level, Newton iterations, stability and run time. Each state is
 /// solved directly from an ellipsoid (aspect 1.5 prolate, 0.6 oblate) of the same
 /// area, in the stationary mode (any stability); a failed solve is reported as such,
 /// not skipped.
 pub fn fluid_branches(levels: &[u32], vbars: &[f64]) -> Result<Section> {
-    use crate::validation::axisymmetric::{self, Branch};
+    use vesicle::validation::axisymmetric::{self, Branch};
     let t0 = Instant::now();
     let mut md = String::new();
     writeln!(md, "| branch | v̄ | level | vertices | Ē | Ē reference | rel. error | γ̄ | P̄ | 2γ̄ − P̄v̄ | n_neg | iterations | wall (s) |").ok();

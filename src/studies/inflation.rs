@@ -1,6 +1,6 @@
 //! Inflation of a composite vesicle through its stable states, the protocol of the
 //! paper's Surface Evolver runs: at each reduced volume the energy is minimized from
-//! the previous state, and every state is measured by [`crate::analysis`]. Two of the
+//! the previous state, and every state is measured by [`vesicle::analysis`]. Two of the
 //! paper's results are read off the sequence: the pattern sequence roll → edge-fold →
 //! polygonal-fold → crumple → wrinkle → cap with Ē, E_bend, E_strain and ⟨|K|⟩R²
 //! against v̄ (its Fig. 4B–C), and the far-from-threshold (FFT) law of the wrinkle
@@ -11,7 +11,7 @@
 //! ```
 //!
 //! with W the solid's reference radius and L the radial length of its wrinkled annulus
-//! (measured as in [`crate::analysis::deflection`]: the slope threshold there is fixed
+//! (measured as in [`vesicle::analysis::deflection`]: the slope threshold there is fixed
 //! by the definitions, not by this law).
 //!
 //! # Protocol
@@ -26,7 +26,7 @@
 //! 3. Inflation from there: minimizing solves, each started from the previous
 //!    equilibrium with a fresh stabilization anchor (what `vesicle solve --vbar
 //!    V1,V2,…` does), until γ̃ ≥ [`GAMMA_END`] or v̄ would pass
-//!    [`crate::model::VBAR_MAX_SOLID`]. A minimizer keeps the local minimum it is in
+//!    [`vesicle::model::VBAR_MAX_SOLID`]. A minimizer keeps the local minimum it is in
 //!    until that loses stability, then falls to another one: the states are the
 //!    inflation branch with its hysteresis, as in the paper.
 //!
@@ -43,7 +43,7 @@
 //! from the last state; the inflation stops, with its reason, below [`MIN_STEP`].
 //!
 //! Why not `vesicle trace`: its arclength weighs the multipliers linearly
-//! (`ε(R²/B_f)²` on γ, module doc of [`crate::solve::trace`]), so a step has
+//! (`ε(R²/B_f)²` on γ, module doc of [`vesicle::solve::trace`]), so a step has
 //! a fixed size in γ̄. Measured (level 4, Φ = 0.15, t̄ = 1e-3, from the polygonal fold
 //! at γ̄ = 206): 4.5 in γ̄ per step at ds_max = 1, where γ̃ = 0.4 needs γ̄ = 6e4; with
 //! ds_max = 50 the corrector failed at every ds down to 1e-5 at γ̄ = 618 (v̄ =
@@ -58,21 +58,26 @@
 //! is about n_rim/3 (the paper's mesh saturated at ⟨m⟩ ≈ 215√Φ with about 700√Φ rim
 //! vertices, a ratio of 3.3).
 
-use super::{create_parent, embed_figure, Section};
-use crate::analysis::{analyze, ShapeClass};
-use crate::error::Result;
-use crate::io::run_file::{RunHeader, RunMesh, RunWriter, StateRecord};
-use crate::mesh::icosphere;
-use crate::model::{Parameters, SurfaceSampler, Vesicle, VBAR_MAX_SOLID};
-use crate::model::{State, Targets};
-use crate::render::canvas::MarkerShape;
-use crate::render::plot::{Figure, Scale, Series};
-use crate::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
-use crate::subdivision::refine::subdivide_points;
+use super::{create_parent, embed_figure, Section, StudyError};
 use rayon::prelude::*;
+use std::convert::Infallible;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use vesicle::analysis::{analyze, ShapeClass};
+use vesicle::error::Result;
+use vesicle::io::run_file::{RunHeader, RunMesh, RunWriter, StateRecord};
+use vesicle::mesh::icosphere;
+use vesicle::model::{Parameters, SurfaceSampler, Vesicle, VBAR_MAX_SOLID};
+use vesicle::model::{State, Targets};
+use vesicle::render::canvas::MarkerShape;
+use vesicle::render::plot::{Figure, Scale, Series};
+use vesicle::solve::march::{
+    march, Anchoring, Attempt, Control, Course, End, Ended, MarchError, Policy, Reached, Steps,
+    Taken,
+};
+use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
+use vesicle::subdivision::refine::subdivide_points;
 
 /// The net of the flat-cap start (protocol).
 pub const START_LEVEL: u32 = 3;
@@ -194,7 +199,8 @@ pub struct Inflation {
     pub rim_vertices: usize,
     pub states: Vec<InflatedState>,
     /// Why the inflation ended before [`GAMMA_END`], if it did.
-    pub stopped: Option<String>,
+    #[serde(serialize_with = "as_text")]
+    pub stopped: Option<StudyError>,
     /// Wall time of the start (flat cap, refinements, deflation).
     pub start_s: f64,
     pub run_file: Option<PathBuf>,
@@ -247,55 +253,68 @@ impl<'a> Level<'a> {
         })
     }
     /// A minimizing solve at `vbar` from `start` with a fresh anchor there.
-    fn targets(&self, vbar: f64) -> Targets {
-        Targets {
-            fluid_area: self.vesicle.fluid_area_target,
-            volume: self.vesicle.reduced.volume_at(vbar),
+    fn solve(&mut self, start: State, vbar: f64) -> std::result::Result<Equilibrium, StudyError> {
+        let targets = Targets::at(self.vesicle, vbar);
+        Ok(self.solver.solve(start, targets)?)
+    }
+    /// One step of a sweep from the previous state: the minimizing solve, and if that
+    /// fails, a restart with the previous state's stabilization kept
+    /// ([`NewtonSolver::restart`]). Measured: the level-3 composite Φ = 0.15,
+    /// t̄ = 1e-3 deflated from v̄ = 0.95 to 0.94 by the minimizer alone did not
+    /// converge in 300 iterations (relative residual 0.98); a fresh anchor at a thin
+    /// solid's state starts with the fluid's tangential force unbalanced (module doc
+    /// of the composite study, src/studies/composite.rs).
+    fn policy() -> Policy {
+        Policy {
+            attempts: vec![
+                Attempt::new(Anchoring::Fresh, None),
+                Attempt::new(Anchoring::Kept, None),
+            ],
+            slow: None,
+            last_resort: None,
         }
     }
-    fn solve(&mut self, start: State, vbar: f64) -> std::result::Result<Equilibrium, String> {
-        let targets = self.targets(vbar);
-        self.solver
-            .solve(start, targets)
-            .map_err(|f| format!("v̄ = {vbar}: {f}"))
-    }
-    /// One step of a sweep from `from` to `vbar`: the minimizing solve, and if that
-    /// fails, a restart with `from`'s stabilization kept ([`NewtonSolver::restart`],
-    /// stationary). Measured: the level-3 composite Φ = 0.15, t̄ = 1e-3 deflated from
-    /// v̄ = 0.95 to 0.94 by the minimizer alone did not converge in 300 iterations
-    /// (relative residual 0.98); a fresh anchor at a thin solid's state starts with the
-    /// fluid's tangential force unbalanced (module doc of report::composite).
-    fn step(&mut self, from: &Equilibrium, vbar: f64) -> std::result::Result<Equilibrium, String> {
-        self.solve(from.state.clone(), vbar).or_else(|minimizing| {
-            let targets = self.targets(vbar);
-            self.solver
-                .restart(from.state.clone(), &from.anchor, targets)
-                .map_err(|f| format!("{minimizing}; with the kept anchor: {f}"))
-        })
-    }
     /// From `from` to `target` in steps of at most `max_step`, each halved on failure
-    /// down to `max_step`/2^[`MARCH_HALVINGS`] (a failed step costs two solves' budgets).
+    /// down to `max_step`/2^[`MARCH_HALVINGS`] (a failed step costs two solves' budgets),
+    /// and doubled after a success up to `max_step`.
     fn march(
         &mut self,
         from: Equilibrium,
         from_vbar: f64,
         target: f64,
         max_step: f64,
-    ) -> std::result::Result<Equilibrium, String> {
+    ) -> std::result::Result<Equilibrium, StudyError> {
         let min_step = max_step / 2f64.powi(MARCH_HALVINGS);
-        let (mut eq, mut vbar, mut step) = (from, from_vbar, max_step);
-        while (target - vbar).abs() > 1e-12 {
-            let next = vbar + (target - vbar).clamp(-step, step);
-            match self.step(&eq, next) {
-                Ok(e) => {
-                    (eq, vbar) = (e, next);
-                    step = (2.0 * step).min(max_step);
-                }
-                Err(why) if step / 2.0 < min_step => return Err(why),
-                Err(_) => step /= 2.0,
-            }
-        }
-        Ok(eq)
+        let from = Reached {
+            vbar: from_vbar,
+            eq: from,
+        };
+        let steps = Steps::growing(End::At(target), max_step, min_step, 2.0);
+        let marched = march(
+            &mut self.solver,
+            Course::Stepped { from, steps },
+            &Self::policy(),
+            |_| Ok::<_, Infallible>(Control::Continue),
+        )
+        .map_err(|e| match e {
+            MarchError::Step(failure) => StudyError::March(failure),
+            MarchError::Observer(never) => match never {},
+        })?;
+        Ok(marched
+            .last
+            .expect("a stepped march ends at an equilibrium")
+            .eq)
+    }
+}
+
+/// An optional failure as its text (for the serialized outcome).
+fn as_text<S: serde::Serializer>(
+    why: &Option<StudyError>,
+    serializer: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    match why {
+        Some(why) => serializer.collect_str(why),
+        None => serializer.serialize_none(),
     }
 }
 
@@ -395,7 +414,7 @@ pub fn inflate(case: InflationCase, run_file: Option<&Path>) -> Result<Inflation
         level.solve(start, START_VBAR)
     };
     let mut started =
-        started.map_err(|why| format!("flat-cap start on level {START_LEVEL}: {why}"));
+        started.map_err(|why| why.in_stage(format!("flat-cap start on level {START_LEVEL}")));
     for l in START_LEVEL + 1..=case.level {
         let finer = vesicle.refined()?;
         let start = match &started {
@@ -409,14 +428,14 @@ pub fn inflate(case: InflationCase, run_file: Option<&Path>) -> Result<Inflation
         if let Some(start) = start {
             started = Level::new(&vesicle, l)?
                 .solve(start, START_VBAR)
-                .map_err(|why| format!("refined start on level {l}: {why}"));
+                .map_err(|why| why.in_stage(format!("refined start on level {l}")));
         }
     }
     let mut level = Level::new(&vesicle, case.level.max(START_LEVEL))?;
     let started = started.and_then(|eq| {
         level
             .march(eq, START_VBAR, DEFLATED_VBAR, DEFLATION_STEP)
-            .map_err(|why| format!("deflation to v̄ = {DEFLATED_VBAR}: {why}"))
+            .map_err(|why| why.in_stage(format!("deflation to v̄ = {DEFLATED_VBAR}")))
     });
     let (h_over_w, rim_vertices) = resolution(&vesicle);
     let mut outcome = Inflation {
@@ -431,77 +450,86 @@ pub fn inflate(case: InflationCase, run_file: Option<&Path>) -> Result<Inflation
         start_s: t0.elapsed().as_secs_f64(),
         run_file: None,
     };
-    let mut eq = match started {
+    let eq = match started {
         Ok(eq) => eq,
         Err(why) => {
-            eprintln!(
+            log::warn!(
                 "inflation Φ = {}, t̄ = {}: no start: {why}",
-                case.phi, case.tbar
+                case.phi,
+                case.tbar
             );
             outcome.stopped = Some(why);
             return Ok(outcome);
         }
     };
-    let mut vbar = DEFLATED_VBAR;
     let mut recorder = run_file
         .map(|p| Recorder::new(p, &vesicle, case.level, &eq.state))
         .transpose()?;
     let mut states = vec![measured(&vesicle, &eq, 0.0)?];
     if let Some(r) = recorder.as_mut() {
-        r.record(&vesicle, &eq, vbar)?;
+        r.record(&vesicle, &eq, DEFLATED_VBAR)?;
     }
-    let mut stopped = None;
-    // The step to try; after a success the rule's, at most twice the last success (so
-    // the step regrows gradually after a failure halved it).
-    let mut step = PATTERN_STEP;
-    while states.len() < MAX_STATES {
-        let target = vbar + step;
-        if target > VBAR_MAX_SOLID {
-            stopped = Some(format!("v̄ would pass {VBAR_MAX_SOLID}"));
-            break;
-        }
-        let t = Instant::now();
-        match level.step(&eq, target) {
-            Ok(next) => {
-                vbar = target;
-                eq = next;
-                let state = measured(&vesicle, &eq, t.elapsed().as_secs_f64())?;
-                // Progress of a long study, on standard error (one line per state).
-                eprintln!(
-                    "inflation Φ = {}, t̄ = {:e}: v̄ = {:.6}  γ̃ = {:.3e}  {}  L/W = {:.3}  ({} iterations, {:.1} s)",
-                    case.phi,
-                    case.tbar,
-                    state.vbar,
-                    state.strain_tension,
-                    state.class.name(),
-                    state.wrinkle_length,
-                    state.iterations,
-                    state.wall_s
-                );
-                states.push(state);
-                if let Some(r) = recorder.as_mut() {
-                    r.record(&vesicle, &eq, vbar)?;
-                }
-                let [.., p, l] = states.as_slice() else {
-                    unreachable!("two states at least after a push")
-                };
-                if l.strain_tension >= GAMMA_END {
-                    break;
-                }
-                let rule = next_step(Some((p.vbar, p.tension)), (l.vbar, l.tension));
-                step = rule.min(2.0 * step);
+    // The step rule of the module doc from the last two states, at most twice the
+    // last step (so that the step regrows gradually after a failure halved it); the
+    // march stops short of VBAR_MAX_SOLID, at γ̃ ≥ GAMMA_END and at MAX_STATES.
+    let reduced = vesicle.reduced;
+    let point = |r: &Reached| {
+        (
+            reduced.volume(r.eq.energies.volume),
+            reduced.tension(r.eq.state.tension),
+        )
+    };
+    let steps = Steps {
+        end: End::Within(VBAR_MAX_SOLID),
+        first: PATTERN_STEP,
+        min: MIN_STEP,
+        rule: Box::new(|taken: &Taken| {
+            next_step(taken.previous.map(point), point(taken.last)).min(2.0 * taken.step)
+        }),
+    };
+    let from = Reached {
+        vbar: DEFLATED_VBAR,
+        eq,
+    };
+    let mut t = Instant::now();
+    let marched = march(
+        &mut level.solver,
+        Course::Stepped { from, steps },
+        &Level::policy(),
+        |reached| {
+            let state = measured(&vesicle, &reached.eq, t.elapsed().as_secs_f64())?;
+            // Progress of a long study (one line per state).
+            log::info!(
+                "inflation Φ = {}, t̄ = {:e}: v̄ = {:.6}  γ̃ = {:.3e}  {}  L/W = {:.3}  ({} iterations, {:.1} s)",
+                case.phi,
+                case.tbar,
+                state.vbar,
+                state.strain_tension,
+                state.class.name(),
+                state.wrinkle_length,
+                state.iterations,
+                state.wall_s
+            );
+            let end = state.strain_tension >= GAMMA_END;
+            states.push(state);
+            if let Some(r) = recorder.as_mut() {
+                r.record(&vesicle, &reached.eq, reached.vbar)?;
             }
-            Err(why) => {
-                step /= 2.0;
-                if step < MIN_STEP {
-                    stopped = Some(why);
-                    break;
-                }
-            }
-        }
-    }
+            t = Instant::now();
+            Ok(match end || states.len() >= MAX_STATES {
+                true => Control::Stop,
+                false => Control::Continue,
+            })
+        },
+    );
+    let mut stopped = match marched {
+        Ok(m) if m.ended == Ended::Bound => Some(StudyError::VolumeBound(VBAR_MAX_SOLID)),
+        Ok(_) => None,
+        Err(MarchError::Step(failure)) => Some(StudyError::March(failure)),
+        Err(MarchError::Observer(e)) => return Err(e),
+    };
     if states.len() >= MAX_STATES {
-        stopped = Some(format!("{MAX_STATES} states"));
+        stopped = Some(StudyError::StateLimit(MAX_STATES));
     }
     if let Some(r) = recorder {
         r.writer.finish()?;

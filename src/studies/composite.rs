@@ -20,17 +20,22 @@
 //! Reported per state: Ē, E_bend, E_strain, γ̄, γ̃, P̄, the solid's area against its
 //! reference (the solid is nearly inextensible for small t̄: must stay within 1%,
 //! or, for a soft solid, match the linear-elastic areal strain 2γ(1−ν)/Y to 15%),
-//! n_neg (the physical count of [`crate::stability`]: negative eigenvalues of the
+//! n_neg (the physical count of [`vesicle::stability`]: negative eigenvalues of the
 //! constrained Hessian on normal fluid displacements), iterations and wall time.
 
-use super::Section;
-use crate::error::Result;
-use crate::mesh::icosphere;
-use crate::model::{Parameters, Vesicle};
-use crate::model::{State, Targets};
-use crate::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver};
+use super::{Section, StudyError};
+use std::convert::Infallible;
 use std::fmt::Write;
 use std::time::Instant;
+use vesicle::error::Result;
+use vesicle::mesh::icosphere;
+use vesicle::model::{Parameters, Vesicle};
+use vesicle::model::{State, Targets};
+use vesicle::numerics::roots::{illinois, Bracketed, Outcome};
+use vesicle::solve::march::{
+    march, Anchoring, Attempt, Control, Course, End, MarchError, Policy, Reached, Steps, Taken,
+};
+use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver};
 
 /// Largest v̄ change of one warm-started solve of the sweep.
 const SWEEP_STEP: f64 = 0.02;
@@ -76,12 +81,6 @@ impl<'a> Sweep<'a> {
             solver: NewtonSolver::new(vesicle, NewtonSettings::default())?,
         })
     }
-    fn targets(&self, vbar: f64) -> Targets {
-        Targets {
-            fluid_area: self.vesicle.fluid_area_target,
-            volume: self.vesicle.reduced.volume_at(vbar),
-        }
-    }
     /// A solve from the flat cap (`None`) or warm-started at an equilibrium with its
     /// final stabilization restored ([`NewtonSolver::restart`]): a fresh anchor at a
     /// thin solid's state starts with the fluid's tangential force unbalanced (24% of
@@ -92,9 +91,9 @@ impl<'a> Sweep<'a> {
         &mut self,
         from: Option<&Equilibrium>,
         vbar: f64,
-    ) -> std::result::Result<Row, String> {
+    ) -> std::result::Result<Row, StudyError> {
         let t = Instant::now();
-        let targets = self.targets(vbar);
+        let targets = Targets::at(self.vesicle, vbar);
         let result = match from {
             Some(eq) => self.solver.restart(eq.state.clone(), &eq.anchor, targets),
             None => {
@@ -102,13 +101,11 @@ impl<'a> Sweep<'a> {
                 self.solver.solve(start, targets)
             }
         };
-        result
-            .map(|eq| Row {
-                vbar,
-                eq,
-                wall_s: t.elapsed().as_secs_f64(),
-            })
-            .map_err(|f| f.to_string())
+        Ok(Row {
+            vbar,
+            eq: result?,
+            wall_s: t.elapsed().as_secs_f64(),
+        })
     }
     /// A solve from `start` (e.g. a coarser level's equilibrium, subdivided) with a
     /// fresh anchor at it.
@@ -116,139 +113,157 @@ impl<'a> Sweep<'a> {
         &mut self,
         start: State,
         vbar: f64,
-    ) -> std::result::Result<Row, String> {
+    ) -> std::result::Result<Row, StudyError> {
         let t = Instant::now();
-        let targets = self.targets(vbar);
-        self.solver
-            .solve(start, targets)
-            .map(|eq| Row {
-                vbar,
-                eq,
-                wall_s: t.elapsed().as_secs_f64(),
-            })
-            .map_err(|f| f.to_string())
+        let eq = self.solver.solve(start, Targets::at(self.vesicle, vbar))?;
+        Ok(Row {
+            vbar,
+            eq,
+            wall_s: t.elapsed().as_secs_f64(),
+        })
     }
-    /// From `from` towards `target` by warm-started stationary solves, with the step
-    /// adapted to the work of the last solve (halved after a failure or a solve of
-    /// more than `SLOW_SOLVE` iterations, which on these branches means it left the
-    /// quadratic basin and may have jumped to another branch; grown by 1.5 after a
-    /// fast one, up to [`SWEEP_STEP`]). Stops at `target` or at the first state for
-    /// which `until` holds; returns that state and the one before it.
+    /// From `from` towards `target` by warm-started stationary solves
+    /// ([`vesicle::solve::march`]), with the step adapted to the work of the last
+    /// solve (halved after a failure or a solve of more than `SLOW_SOLVE` iterations,
+    /// which on these branches means it left the quadratic basin and may have jumped
+    /// to another branch; grown by 1.5 after a fast one, up to [`SWEEP_STEP`]). Stops
+    /// at `target` or at the first state for which `until` holds; returns that state
+    /// and the one before it.
+    ///
+    /// The last resort, where the stationary restart fails even at the smallest step
+    /// (below `MIN_STEP`; measured at level 3, Φ = 0.15: t̄ = 0.1 at v̄ = 0.915 and
+    /// t̄ = 1e-3 at 0.938, likely a fold of the branch followed): a minimizing solve
+    /// with a fresh anchor at the previous state, which goes on to the stable state as
+    /// the inflation study does (a plain minimizing CLI sweep passes that range at
+    /// t̄ = 0.1 in 37-47 iterations per state). Only there, so that every march that
+    /// succeeded before follows the same states.
     fn march(
         &mut self,
         from: &Row,
         target: f64,
-        until: impl Fn(&Self, &Row) -> bool,
-    ) -> std::result::Result<(Row, Row), String> {
+        until: impl Fn(&Reached) -> bool,
+    ) -> std::result::Result<(Row, Row), StudyError> {
         const SLOW_SOLVE: usize = 60;
         const MIN_STEP: f64 = 1e-4;
         self.solver.settings.mode = Mode::Stationary;
         let t = Instant::now();
-        let mut previous = Row {
+        let policy = Policy {
+            attempts: vec![Attempt::new(Anchoring::Kept, None)],
+            slow: Some(SLOW_SOLVE),
+            last_resort: Some(Attempt::new(Anchoring::Fresh, Some(Mode::Minimize))),
+        };
+        // A step below MIN_STEP is the smallest (s/2 < MIN_STEP/2).
+        let steps = Steps {
+            end: End::At(target),
+            first: SWEEP_STEP,
+            min: 0.5 * MIN_STEP,
+            rule: Box::new(|taken: &Taken| {
+                if !taken.last_resort && taken.iterations < SLOW_SOLVE / 4 {
+                    (1.5 * taken.step).min(SWEEP_STEP)
+                } else {
+                    taken.step
+                }
+            }),
+        };
+        let from = Reached {
             vbar: from.vbar,
             eq: from.eq.clone(),
-            wall_s: 0.0,
         };
-        let mut step = SWEEP_STEP;
-        loop {
-            let remaining = target - previous.vbar;
-            let v = if remaining.abs() <= step {
-                target
-            } else {
-                previous.vbar + step * remaining.signum()
-            };
-            let accepted = match self.solve(Some(&previous.eq), v) {
-                Ok(row) if row.eq.iterations() <= SLOW_SOLVE || step <= MIN_STEP => {
-                    if row.eq.iterations() < SLOW_SOLVE / 4 {
-                        step = (1.5 * step).min(SWEEP_STEP);
-                    }
-                    Some(row)
-                }
-                // The last resort, where the stationary restart fails even at the
-                // smallest step (measured at level 3, Φ = 0.15: t̄ = 0.1 at v̄ = 0.915
-                // and t̄ = 1e-3 at 0.938, likely a fold of the branch followed): a
-                // minimizing solve with a fresh anchor at the previous state, which
-                // goes on to the stable state as the inflation study does (a plain
-                // minimizing CLI sweep passes that range at t̄ = 0.1 in 37-47
-                // iterations per state). Only there, so that every march that
-                // succeeded before follows the same states.
-                Err(why) if step <= MIN_STEP => {
-                    self.solver.settings.mode = Mode::Minimize;
-                    let fresh = self.solve_from(previous.eq.state.clone(), v);
-                    self.solver.settings.mode = Mode::Stationary;
-                    match fresh {
-                        Ok(row) => Some(row),
-                        Err(fresh) => {
-                            return Err(format!(
-                                "at v̄ = {v} (step {step:.0e}): {why}; minimizing from a fresh anchor: {fresh}"
-                            ))
-                        }
-                    }
-                }
-                Ok(_) | Err(_) => {
-                    step *= 0.5;
-                    None
-                }
-            };
-            if let Some(mut row) = accepted {
-                row.wall_s = t.elapsed().as_secs_f64();
-                if v == target || until(self, &row) {
-                    return Ok((previous, row));
-                }
-                previous = row;
-            }
-        }
-    }
-    fn pressure(&self, row: &Row) -> f64 {
-        self.vesicle.reduced.pressure(row.eq.state.pressure)
-    }
-    /// v̄* by the upward march and the regula falsi of the module doc.
-    fn zero_pressure(&mut self, from: &Row) -> std::result::Result<Row, String> {
-        let t = Instant::now();
-        let sign = self.pressure(from).signum();
-        let (mut lo, mut hi) = self.march(from, VBAR_STAR_MAX, |s, row| {
-            s.pressure(row).signum() != sign
+        let marched = march(
+            &mut self.solver,
+            Course::Stepped { from, steps },
+            &policy,
+            |reached| {
+                Ok::<_, Infallible>(match until(reached) {
+                    true => Control::Stop,
+                    false => Control::Continue,
+                })
+            },
+        )
+        .map_err(|e| match e {
+            MarchError::Step(failure) => StudyError::March(failure),
+            MarchError::Observer(never) => match never {},
         })?;
-        if self.pressure(&hi).signum() == sign {
-            return Err(format!("P̄ keeps its sign up to v̄ = {VBAR_STAR_MAX}"));
+        let row = |r: Reached, wall_s| Row {
+            vbar: r.vbar,
+            eq: r.eq,
+            wall_s,
+        };
+        // A march that starts at its target has taken no step: the start is both.
+        let last = marched
+            .last
+            .expect("a stepped march ends at an equilibrium");
+        let previous = marched.previous.unwrap_or_else(|| last.clone());
+        Ok((row(previous, 0.0), row(last, t.elapsed().as_secs_f64())))
+    }
+    fn pressure(&self, eq: &Equilibrium) -> f64 {
+        self.vesicle.reduced.pressure(eq.state.pressure)
+    }
+    /// v̄* by the upward march and the root search of the module doc.
+    fn zero_pressure(&mut self, from: &Row) -> std::result::Result<Row, StudyError> {
+        const SOLVES: usize = 30;
+        let t = Instant::now();
+        let reduced = self.vesicle.reduced;
+        let sign = self.pressure(&from.eq).signum();
+        let (lo, hi) = self.march(from, VBAR_STAR_MAX, |r| {
+            reduced.pressure(r.eq.state.pressure).signum() != sign
+        })?;
+        if self.pressure(&hi.eq).signum() == sign {
+            return Err(StudyError::NoPressureRoot(VBAR_STAR_MAX));
         }
-        // Illinois variant of the regula falsi: P̄(v̄) is strongly convex here (−0.57
-        // at v̄ = 0.98, +21 at 0.99 for t̄ = 1e-2: the solid starts to stretch), so the
-        // plain method keeps one end and crawls (measured: |P̄| still 2.5e-4 after 30
-        // solves); halving the kept end's value restores superlinear convergence.
-        let (mut p_lo, mut p_hi) = (self.pressure(&lo), self.pressure(&hi));
-        let mut kept = 0i32;
-        for _ in 0..30 {
-            let v = lo.vbar - p_lo * (hi.vbar - lo.vbar) / (p_hi - p_lo);
-            let nearer = if (v - lo.vbar).abs() < (hi.vbar - v).abs() {
-                &lo
-            } else {
-                &hi
-            };
-            let row = self.solve(Some(&nearer.eq), v)?;
-            let p = self.pressure(&row);
-            if p.abs() < PRESSURE_TOLERANCE {
-                let mut row = row;
+        // The Illinois variant of regula falsi (vesicle::numerics::roots): P̄(v̄) is
+        // strongly convex here (−0.57 at v̄ = 0.98, +21 at 0.99 for t̄ = 1e-2: the
+        // solid starts to stretch), so the plain method keeps one end and crawls
+        // (measured: |P̄| still 2.5e-4 after 30 solves). Each solve is warm-started at
+        // the nearer end of the bracket.
+        let (p_lo, p_hi) = (self.pressure(&lo.eq), self.pressure(&hi.eq));
+        let search = illinois(
+            Bracket(lo, p_lo),
+            Bracket(hi, p_hi),
+            SOLVES,
+            |v, lo, hi| {
+                let nearer = if (v - lo.0.vbar).abs() < (hi.0.vbar - v).abs() {
+                    lo
+                } else {
+                    hi
+                };
+                let row = self.solve(Some(&nearer.0.eq), v)?;
+                let p = self.pressure(&row.eq);
+                Ok::<_, StudyError>(Bracket(row, p))
+            },
+            |c| c.1.signum() == p_lo.signum(),
+            |lo, hi| lo.1.abs().min(hi.1.abs()) < PRESSURE_TOLERANCE,
+            |_, _| 0.0,
+        );
+        match search.outcome {
+            Outcome::Converged => {
+                let best = if search.lo.1.abs() <= search.hi.1.abs() {
+                    search.lo
+                } else {
+                    search.hi
+                };
+                let mut row = best.0;
                 row.wall_s = t.elapsed().as_secs_f64();
-                return Ok(row);
+                Ok(row)
             }
-            if p.signum() == p_lo.signum() {
-                (lo, p_lo) = (row, p);
-                if kept > 0 {
-                    p_hi *= 0.5;
-                }
-                kept = kept.max(0) + 1;
-            } else {
-                (hi, p_hi) = (row, p);
-                if kept < 0 {
-                    p_lo *= 0.5;
-                }
-                kept = kept.min(0) - 1;
-            }
+            Outcome::Exhausted => Err(StudyError::PressureRootNotReached {
+                tolerance: PRESSURE_TOLERANCE,
+                solves: SOLVES,
+            }),
+            Outcome::Failed(why) => Err(why),
         }
-        Err(format!(
-            "the regula falsi on P̄(v̄) did not reach |P̄| < {PRESSURE_TOLERANCE} in 30 solves"
-        ))
+    }
+}
+
+/// A state of the root search on P̄(v̄) with its P̄.
+struct Bracket(Row, f64);
+
+impl Bracketed for Bracket {
+    fn abscissa(&self) -> f64 {
+        self.0.vbar
+    }
+    fn value(&self) -> f64 {
+        self.1
     }
 }
 
@@ -265,7 +280,7 @@ pub fn composite_states(level: u32, tbars: &[f64], vbars: &[f64]) -> Result<Sect
         let vesicle = Vesicle::new(&sphere, parameters)?;
         let solid_reference = vesicle.solid.as_ref().map_or(1.0, |s| s.reference_area);
         let mut sweep = Sweep::new(&vesicle)?;
-        let mut line = |label: String, result: std::result::Result<Row, String>| match result {
+        let mut line = |label: String, result: std::result::Result<Row, StudyError>| match result {
             Ok(row) => {
                 let r = vesicle.reduced;
                 let e = &row.eq.energies;
@@ -310,7 +325,7 @@ pub fn composite_states(level: u32, tbars: &[f64], vbars: &[f64]) -> Result<Sect
         for &vbar in vbars.iter().filter(|&&v| v != 0.95) {
             line(
                 format!("{vbar}"),
-                sweep.march(&anchor, vbar, |_, _| false).map(|(_, row)| row),
+                sweep.march(&anchor, vbar, |_| false).map(|(_, row)| row),
             );
         }
         let star = sweep.zero_pressure(&anchor);

@@ -46,7 +46,7 @@
 //!
 //! # Condition estimate
 //! κ = λ_max/min|λ| of the constrained, mass-weighted physical Hessian, the operator
-//! whose lowest eigenvalues decide stability ([`crate::stability::Stability::condition`],
+//! whose lowest eigenvalues decide stability ([`vesicle::stability::Stability::condition`],
 //! where the choice against the LDLᵀ pivot ratio is argued): min|λ| from the
 //! certified lowest eigenvalues, λ_max by Lanczos on the unshifted operator. It is a
 //! property of the equilibrium and the mesh, independent of the solver's tangential
@@ -165,15 +165,15 @@
 //! 239–464 with the full rule (and 350 against 24 at 3e-3, though 123 against 366
 //! from the flat cap at 1e-2); why was not investigated.
 
-use super::Section;
-use crate::error::Result;
-use crate::mesh::icosphere;
-use crate::model::Targets;
-use crate::model::{MembraneQuadrature, Parameters, Vesicle};
-use crate::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
-use crate::stability::{Condition, Stability};
+use super::{Section, StudyError};
 use std::fmt::Write;
 use std::time::Instant;
+use vesicle::error::Result;
+use vesicle::mesh::icosphere;
+use vesicle::model::Targets;
+use vesicle::model::{MembraneQuadrature, Parameters, Vesicle};
+use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
+use vesicle::stability::{Condition, Stability};
 
 /// The shape a case starts from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -221,7 +221,7 @@ pub struct Measured {
     /// The solid's area is within the bound of the module doc.
     pub solid_area_ok: bool,
     /// The condition estimate, or why it failed.
-    pub condition: std::result::Result<Condition, String>,
+    pub condition: std::result::Result<Condition, StudyError>,
     /// Wall time of the condition estimate.
     pub condition_s: f64,
     /// The relative residual the solve had to reach.
@@ -248,8 +248,8 @@ impl Measured {
             || (solid_area_error - elastic).abs() <= 0.15 * elastic.abs();
         let t = Instant::now();
         let condition = Stability::new(vesicle)
-            .map_err(|e| e.to_string())
-            .and_then(|mut s| s.condition(&eq.state).map_err(|e| e.to_string()));
+            .map_err(StudyError::from)
+            .and_then(|mut s| Ok(s.condition(&eq.state)?));
         Measured {
             energy: r.energy(e.bending + e.strain),
             bending: r.energy(e.bending),
@@ -310,7 +310,7 @@ pub struct CaseOutcome {
     /// Y R²/B_f (0 for a fluid).
     pub young: f64,
     /// The measured equilibrium, or the solver's reason for failing.
-    pub result: std::result::Result<Measured, String>,
+    pub result: std::result::Result<Measured, StudyError>,
     /// Newton steps taken (also by a failed solve).
     pub iterations: usize,
     /// Of the solve alone.
@@ -322,7 +322,7 @@ impl CaseOutcome {
     pub fn honest(&self) -> bool {
         match &self.result {
             Ok(m) => m.sound(),
-            Err(reason) => !reason.is_empty(),
+            Err(reason) => !reason.to_string().is_empty(),
         }
     }
 }
@@ -333,7 +333,7 @@ fn reduced_young(vesicle: &Vesicle) -> f64 {
 }
 
 /// Newton steps of a residual history.
-fn steps(history: &[crate::solve::newton::Iteration]) -> usize {
+fn steps(history: &[vesicle::solve::newton::Iteration]) -> usize {
     history.iter().filter(|h| h.step_length > 0.0).count()
 }
 
@@ -358,7 +358,7 @@ pub fn run_case(case: &StiffCase) -> Result<CaseOutcome> {
         young,
         result: solved
             .map(|eq| Measured::of(&vesicle, eq, solver.settings.tolerance))
-            .map_err(|f| f.to_string()),
+            .map_err(StudyError::from),
         iterations,
         wall_s,
     })
@@ -369,7 +369,7 @@ pub fn run_case(case: &StiffCase) -> Result<CaseOutcome> {
 pub struct SequenceStep {
     pub parameters: Parameters,
     pub vbar: f64,
-    pub result: std::result::Result<Measured, String>,
+    pub result: std::result::Result<Measured, StudyError>,
     pub iterations: usize,
     pub wall_s: f64,
 }
@@ -417,7 +417,7 @@ pub fn warm_sequence(
             vbar,
             result: solved
                 .map(|eq| Measured::of(&vesicle, eq, tolerance))
-                .map_err(|f| f.to_string()),
+                .map_err(StudyError::from),
             iterations,
             wall_s,
         });
@@ -585,7 +585,7 @@ fn case_row(md: &mut String, label: &str, level: u32, vbar: f64, outcome: &CaseO
             writeln!(
                 md,
                 "{head} failed: {} | {} | | | | | | | | | | {:.1} | |",
-                cell(why),
+                cell(&why.to_string()),
                 outcome.iterations,
                 outcome.wall_s
             )
@@ -675,7 +675,7 @@ pub fn stiff_cases(level: u32) -> Result<Section> {
                         md,
                         "| {:.0e} | {young:.0e} | failed: {} | {} | | | | | | | | {:.1} | |",
                         s.parameters.tbar,
-                        cell(why),
+                        cell(&why.to_string()),
                         s.iterations,
                         s.wall_s
                     )
@@ -707,4 +707,77 @@ pub fn stiff_cases(level: u32) -> Result<Section> {
         markdown: md,
         wall_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stiff_case_converges_soundly_with_a_condition_estimate() {
+        let case = StiffCase {
+            label: "level-2 composite".into(),
+            level: 2,
+            parameters: Parameters {
+                solid_fraction: Some(0.15),
+                tbar: 1e-2,
+                ..Parameters::default()
+            },
+            start: Start::FlatCap,
+            vbar: 0.95,
+        };
+        let outcome = run_case(&case).unwrap();
+        let m = outcome
+            .result
+            .as_ref()
+            .expect("the level-2 composite converges");
+        assert!(outcome.honest() && m.sound(), "{outcome:?}");
+        assert!(outcome.solid_faces > 0 && outcome.iterations > 0);
+        assert!((outcome.young - 1e4).abs() < 1e-6 * 1e4, "Y R²/B_f = β/t̄²");
+        assert!(m.eq.last.residual < 1e-10);
+        assert!(m.energy.is_finite() && m.energy > 1.0, "Ē = {}", m.energy);
+        let k = m.condition.as_ref().expect("a condition estimate");
+        assert!(k.kappa.is_finite() && k.kappa > 1.0, "{k:?}");
+        assert!(k.largest > 1e3 * k.smallest.abs(), "{k:?}");
+    }
+
+    /// The locking sequence of this study on level 3, reduced membrane by
+    /// default (4 minutes on one thread): prints Ē, E_strain and iterations per t̄.
+    #[test]
+    #[ignore]
+    fn locking_sequence() {
+        // LOCKING_RULE=full gives the reference sequence with the same printout.
+        let level: u32 = std::env::var("LOCKING_LEVEL").map_or(3, |s| s.parse().unwrap());
+        let rule: MembraneQuadrature = std::env::var("LOCKING_RULE")
+            .map_or(MembraneQuadrature::Reduced, |s| s.parse().unwrap());
+        let steps = membrane_locking(
+            level,
+            Parameters::default().quadrature_degree,
+            rule,
+            &LOCKING_TBARS,
+        )
+        .unwrap();
+        println!("level {level}, membrane quadrature {rule}, tolerance {LOCKING_TOLERANCE:e}");
+        println!("tbar  E  E_bend  E_strain  n_neg  iterations  lambda_min/lambda_max  solve_s");
+        for s in &steps {
+            match &s.result {
+                Ok(m) => println!(
+                    "{:.0e} {:.6} {:.6} {:.3e} {} {} {:?} {:.1}",
+                    s.parameters.tbar,
+                    m.energy,
+                    m.bending,
+                    m.strain,
+                    m.eq.n_neg,
+                    s.iterations,
+                    m.condition.as_ref().map(|c| (c.smallest, c.largest)),
+                    s.wall_s
+                ),
+                Err(why) => println!(
+                    "{:.0e} failed after {}: {why}",
+                    s.parameters.tbar, s.iterations
+                ),
+            }
+        }
+        assert!(steps.iter().all(|s| s.result.is_ok()));
+    }
 }

@@ -1,11 +1,11 @@
 //! The fluid branches traced by pseudo-arclength continuation: the prolate
 //! from v̄ = 0.97 down to 0.6 and the oblate from 0.97 down to 0.55 on one icosphere
 //! level, every accepted state against the independent axisymmetric reference
-//! ([`crate::validation::axisymmetric::branch`], 48 modes), the physical stability
+//! ([`vesicle::validation::axisymmetric::branch`], 48 modes), the physical stability
 //! count along both, the branch points located on it, and the prolate/oblate energy
-//! crossing ([`crate::analysis::crossing`], cubic Hermite in v̄ with
+//! crossing ([`vesicle::analysis::crossing`], cubic Hermite in v̄ with
 //! dĒ/dv̄ = P̄/6) against the reference crossing
-//! ([`crate::validation::axisymmetric::prolate_oblate_crossing`]). It also writes the
+//! ([`vesicle::validation::axisymmetric::prolate_oblate_crossing`]). It also writes the
 //! branch diagram Ē(v̄) with stable and unstable parts.
 //!
 //! Both traces start from an ellipsoid (aspect 1.5 and 0.6) solved in the
@@ -18,19 +18,19 @@
 //! and the crossing within `CROSSING_TOLERANCE` of the reference's.
 
 use super::Section;
-use crate::analysis::crossing::{self, Branch as CrossingBranch, BranchState};
-use crate::error::Result;
-use crate::mesh::icosphere;
-use crate::model::Targets;
-use crate::model::{Parameters, Vesicle};
-use crate::numerics::continuation::{Flow, Settings, Sign, SpecialPoint};
-use crate::render::plot::{BranchPoint, Figure, PointKind, Series, SpecialPoint as Marker};
-use crate::solve::newton::{Mode, NewtonSettings, NewtonSolver};
-use crate::solve::trace::{trace_vesicle, Departure, TracedState};
-use crate::validation::axisymmetric::{self, Branch};
 use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
+use vesicle::analysis::crossing::{self, Branch as CrossingBranch, BranchState};
+use vesicle::error::Result;
+use vesicle::mesh::icosphere;
+use vesicle::model::Targets;
+use vesicle::model::{Parameters, Vesicle};
+use vesicle::numerics::continuation::{Flow, Settings, Sign, SpecialPoint};
+use vesicle::render::plot::{BranchPoint, Figure, PointKind, Series, SpecialPoint as Marker};
+use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
+use vesicle::solve::trace::{trace_vesicle, Departure, TracedState};
+use vesicle::validation::axisymmetric::{self, Branch};
 
 /// Relative energy error allowed on level 4 (measured: ≤ 5e-5 for direct solves,
 /// RESULTS.md "fluid branches").

@@ -5,19 +5,19 @@
 //! The cases:
 //! - a pure-fluid prolate at v̄ = 0.8, solved as [`super::fluid_branches`] solves
 //!   it (from the aspect-1.5 ellipsoid, stationary mode). It has an independent
-//!   reference, the axisymmetric solution of [`crate::validation::axisymmetric`]
+//!   reference, the axisymmetric solution of [`vesicle::validation::axisymmetric`]
 //!   (48 sine modes, converged to ~1e-14), against which the error is exact;
 //! - a composite (Φ = 0.15, t̄ = 1e-2, β = 1, ν = 1/3) at v̄ = 0.95. The coarsest
 //!   level is solved as [`super::composite_states`] solves it (from the flat cap,
 //!   minimizing: the minimizer converges first to the axisymmetric saddle, n_neg = 2,
-//!   and escapes it to the stable, roll-like quasi-prolate, [`crate::solve::newton`]
+//!   and escapes it to the stable, roll-like quasi-prolate, [`vesicle::solve::newton`]
 //!   step 4); every finer level is its coarser neighbour refined
 //!   ([`Vesicle::refined`]) and solved from the coarser equilibrium, subdivided. So
 //!   the solid's rim and reference are those labelled on the coarsest level at every
 //!   level: the levels discretize one continuous problem, and the differences are
 //!   discretization error alone (with each level's own flat cap, the rim moves with
 //!   the level, and level 5 stayed on the saddle: see below). Every level must end
-//!   with n_neg = 0 and the same shape class ([`crate::analysis::analyze`]); a level
+//!   with n_neg = 0 and the same shape class ([`vesicle::analysis::analyze`]); a level
 //!   that lands elsewhere is reported as it is and fails the study. No axisymmetric
 //!   reference exists.
 //!
@@ -58,19 +58,19 @@
 //! so there was no monotone triple; hence the refinement.
 
 use super::composite::{cap_parameters, Sweep};
-use super::{embed_figure, fluid_state, Section};
-use crate::error::Result;
-use crate::mesh::icosphere;
-use crate::model::State;
-use crate::model::Vesicle;
-use crate::render::canvas::MarkerShape;
-use crate::render::plot::{Figure, Scale, Series};
-use crate::solve::newton::Equilibrium;
-use crate::subdivision::refine::subdivide_points;
-use crate::validation::axisymmetric::{self, Branch};
+use super::{embed_figure, fluid_state, Section, StudyError};
 use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
+use vesicle::error::Result;
+use vesicle::mesh::icosphere;
+use vesicle::model::State;
+use vesicle::model::Vesicle;
+use vesicle::render::canvas::MarkerShape;
+use vesicle::render::plot::{Figure, Scale, Series};
+use vesicle::solve::newton::Equilibrium;
+use vesicle::subdivision::refine::subdivide_points;
+use vesicle::validation::axisymmetric::{self, Branch};
 
 /// Reduced volume of the fluid prolate.
 const PROLATE_VBAR: f64 = 0.8;
@@ -133,7 +133,7 @@ struct Measured {
 struct Level {
     level: u32,
     vertices: usize,
-    outcome: std::result::Result<Measured, String>,
+    outcome: std::result::Result<Measured, StudyError>,
     wall_s: f64,
 }
 
@@ -149,7 +149,7 @@ struct Case {
 fn measured(vesicle: &Vesicle, level: u32, eq: &Equilibrium, wall_s: f64) -> Measured {
     let r = vesicle.reduced;
     let class = if vesicle.solid.is_some() {
-        crate::analysis::analyze(vesicle, &eq.state.x).map_or_else(
+        vesicle::analysis::analyze(vesicle, &eq.state.x).map_or_else(
             |e| format!("analysis failed: {e}"),
             |a| a.classification.class.name().to_string(),
         )
@@ -187,7 +187,7 @@ fn prolate(levels: &[u32]) -> Result<Case> {
                 .result
                 .as_ref()
                 .map(|eq| measured(v, level, eq, state.wall_s))
-                .map_err(|f| f.to_string()),
+                .map_err(|f| StudyError::Solve(f.clone())),
             wall_s: state.wall_s,
         });
     }
