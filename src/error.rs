@@ -5,7 +5,7 @@ use crate::continuation::crossing::CrossingError;
 use crate::continuation::ContinuationError;
 use crate::geometry::GeometryError;
 use crate::io::run_file::RunFileError;
-use crate::mesh::{IcosphereError, MeshError, MeshIoError, SolidError};
+use crate::mesh::{CompositeNetError, IcosphereError, MeshError, MeshIoError, SolidError};
 use crate::render::RenderError;
 use crate::solve::FactorError;
 use crate::stability::StabilityError;
@@ -22,6 +22,8 @@ pub enum Error {
     Icosphere(#[from] IcosphereError),
     #[error(transparent)]
     Solid(#[from] SolidError),
+    #[error(transparent)]
+    CompositeNet(#[from] CompositeNetError),
     #[error(transparent)]
     Patch(#[from] PatchError),
     #[error(transparent)]

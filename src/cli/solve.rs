@@ -425,7 +425,10 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
     let mesh = run.mesh()?;
     if let Some(path) = &inputs.mesh {
         let given_mesh = read_mesh(path)?;
-        if given_mesh.faces != mesh.input_faces || given_mesh.vertices != mesh.input_points {
+        if given_mesh.faces != mesh.input_faces
+            || given_mesh.vertices != mesh.input_points
+            || given_mesh.solid_labels() != mesh.input_solid_labels.as_deref()
+        {
             return Err(RunFileError::Mismatch {
                 path: run.path().into(),
                 field: "mesh".into(),
@@ -439,7 +442,7 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
             .into());
         }
     }
-    let input = TriMesh::new(mesh.input_points, mesh.input_faces)?;
+    let input = mesh.input_mesh()?;
     Ok((input, run.vesicle()?))
 }
 

@@ -10,8 +10,9 @@
 //!                   command_line, complete, n_states, units, the Parameters, mesh,
 //!                   mesh_level, refinements, init, aspect, radius, total_area,
 //!                   fluid_area_target, tolerance, max_iterations
-//! /mesh             faces, face_is_solid, input_points, [input_faces], reference_points,
-//!                   refined_triangles, refined_solid, boundary_edges
+//! /mesh             faces, face_is_solid, input_points, [input_faces],
+//!                   [input_face_is_solid], reference_points, refined_triangles,
+//!                   refined_solid, boundary_edges
 //! /start            control_points + attributes gamma, P: the state the run started from
 //! /states/NNNNNN    control_points, limit_points, surface_points, H, K, strain,
 //!                   extra arrays; attributes gamma, P and every scalar of the state
@@ -25,7 +26,8 @@
 //!   solve (`anchor_points`, `anchor_theta`, `anchor_mean_diagonal`; see "exact
 //!   restarts" in [`crate::solve::newton`]), so a state read back is the state that
 //!   was solved and is its own solution again. The vesicle itself is rebuilt from its recipe (the control mesh
-//!   as read, `input_points` and, when refined, `input_faces`, the ellipsoid
+//!   as read, `input_points`, when refined `input_faces`, and for a composite net the
+//!   solid labels it carries, `input_face_is_solid`; the ellipsoid
 //!   `aspect` of a fluid start, the number of `refinements`, and the Parameters): [`RunFile::vesicle`] rebuilds it and checks the rebuilt initial
 //!   control net against the stored `reference_points` bit for bit.
 //! - **Visible while running, complete when done.** The file is written in place
@@ -402,6 +404,8 @@ pub struct RunMesh {
     /// refinement): its points and faces (the same as `faces` unless refined).
     pub input_points: Vec<Vector3<f64>>,
     pub input_faces: Vec<[u32; 3]>,
+    /// The solid labels of the input mesh, if it is a composite net (one per input face).
+    pub input_solid_labels: Option<Vec<bool>>,
     /// The vesicle's initial control net: the flat-cap start (the solid's stress-free
     /// reference) or the fluid's start shape.
     pub reference_points: Vec<Vector3<f64>>,
@@ -419,6 +423,7 @@ impl RunMesh {
             faces: vesicle.mesh.faces.clone(),
             input_points: input.vertices.clone(),
             input_faces: input.faces.clone(),
+            input_solid_labels: input.solid_labels().map(<[bool]>::to_vec),
             reference_points: vesicle.mesh.vertices.clone(),
             face_is_solid: (0..vesicle.surface.n_elements())
                 .map(|e| vesicle.solid.as_ref().is_some_and(|s| s.is_solid[e]))
@@ -428,6 +433,17 @@ impl RunMesh {
             boundary_edges: sampler.boundary_edges().to_vec(),
             n_refined_vertices: sampler.n_vertices(),
         }
+    }
+}
+
+impl RunMesh {
+    /// The control mesh as read, with its solid labels if it had them.
+    pub fn input_mesh(&self) -> crate::error::Result<TriMesh> {
+        let input = TriMesh::new(self.input_points.clone(), self.input_faces.clone())?;
+        Ok(match &self.input_solid_labels {
+            Some(labels) => input.with_solid_labels(labels.clone())?,
+            None => input,
+        })
     }
 }
 
@@ -855,6 +871,9 @@ fn write_mesh(file: &h5::File, m: &RunMesh) -> h5::Result<()> {
             &tri(&m.input_faces),
         )?;
     }
+    if let Some(labels) = &m.input_solid_labels {
+        put(&g, "input_face_is_solid", &[labels.len()], &mask(labels))?;
+    }
     put_points(&g, "reference_points", &m.reference_points)?;
     put(
         &g,
@@ -1026,9 +1045,15 @@ impl RunFile {
             } else {
                 faces.clone()
             };
+            let input_solid_labels = if g.link_exists("input_face_is_solid") {
+                Some(read_mask("input_face_is_solid")?)
+            } else {
+                None
+            };
             Ok(RunMesh {
                 faces,
                 input_faces,
+                input_solid_labels,
                 input_points: points(&g.dataset("input_points")?.read_raw::<f64>()?),
                 reference_points: points(&g.dataset("reference_points")?.read_raw::<f64>()?),
                 face_is_solid: read_mask("face_is_solid")?,
@@ -1056,7 +1081,7 @@ impl RunFile {
     /// reference control net (bitwise).
     pub fn vesicle(&self) -> crate::error::Result<Vesicle> {
         let mesh = self.mesh()?;
-        let input = TriMesh::new(mesh.input_points.clone(), mesh.input_faces.clone())?;
+        let input = mesh.input_mesh()?;
         let vesicle = vesicle_of(
             &input,
             self.header.aspect,

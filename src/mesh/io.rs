@@ -14,8 +14,11 @@
 //! colours and other OFF variants (`COFF`, `NOFF`, ...) are refused rather than guessed.
 //! Accepted PLY: `format ascii 1.0`, any elements and properties, a `vertex` element
 //! with `x y z` and a `face` element with a `vertex_indices` (or `vertex_index`) list.
+//! A scalar face property `solid` (0 or 1), when present, labels the solid faces of a
+//! composite net; the labels are checked on reading (the solid one disc with interior
+//! vertices, its rim a simple loop: [`TriMesh::with_solid_labels`]) and written back.
 
-use super::{MeshError, TriMesh};
+use super::{MeshError, SolidError, TriMesh};
 use nalgebra::Vector3;
 use std::fmt::{self, Write as _};
 use std::path::{Path, PathBuf};
@@ -135,6 +138,17 @@ pub enum MeshIoError {
     },
     #[error("{}: invalid mesh: {source}", path.display())]
     InvalidMesh { path: PathBuf, source: MeshError },
+    #[error("{}: invalid solid labels (face property `solid`): {source}", path.display())]
+    InvalidSolid { path: PathBuf, source: SolidError },
+    #[error("{}:{line}: face {face} has solid = `{token}`; the face property `solid` must be 0 (fluid) or 1 (solid)", path.display())]
+    BadSolidLabel {
+        path: PathBuf,
+        line: usize,
+        face: usize,
+        token: String,
+    },
+    #[error("{}: the mesh carries solid labels, which only PLY stores (face property `solid`): write it as .ply", path.display())]
+    LabelsNeedPly { path: PathBuf },
 }
 
 /// Reads a mesh, choosing the format by extension, or by the first word of the file
@@ -165,14 +179,24 @@ pub fn parse_mesh(bytes: &[u8], path: &Path) -> Result<TriMesh, MeshIoError> {
             path: path.to_path_buf(),
         })?;
     let mut lines = DataLines::new(text, path);
-    let (vertices, faces) = match format {
+    let (vertices, faces, labels) = match format {
         MeshFormat::Off => parse_off(&mut lines)?,
         MeshFormat::Ply => parse_ply(&mut lines)?,
     };
-    TriMesh::new(vertices, faces).map_err(|source| MeshIoError::InvalidMesh {
+    let mesh = TriMesh::new(vertices, faces).map_err(|source| MeshIoError::InvalidMesh {
         path: path.to_path_buf(),
         source,
-    })
+    })?;
+    match labels {
+        Some(labels) => {
+            mesh.with_solid_labels(labels)
+                .map_err(|source| MeshIoError::InvalidSolid {
+                    path: path.to_path_buf(),
+                    source,
+                })
+        }
+        None => Ok(mesh),
+    }
 }
 
 /// The mesh as OFF text.
@@ -191,22 +215,33 @@ pub fn format_off(mesh: &TriMesh) -> String {
     out
 }
 
-/// The mesh as ASCII PLY text (double-precision coordinates).
+/// The mesh as ASCII PLY text (double-precision coordinates); a composite net's solid
+/// labels follow each face's indices as the face property `uchar solid` (1 solid, 0 fluid).
 pub fn format_ply(mesh: &TriMesh) -> String {
     let mut out = String::new();
     let _ = write!(
         out,
         "ply\nformat ascii 1.0\nelement vertex {}\nproperty double x\nproperty double y\n\
-         property double z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+         property double z\nelement face {}\nproperty list uchar int vertex_indices\n",
         mesh.n_vertices(),
         mesh.n_faces()
     );
+    if mesh.solid_labels().is_some() {
+        out.push_str("property uchar solid\n");
+    }
+    out.push_str("end_header\n");
     write_body(mesh, &mut out);
     out
 }
 
-/// Writes the mesh as OFF, atomically.
+/// Writes the mesh as OFF, atomically. OFF has no place for solid labels: a labelled
+/// net is refused rather than written without them.
 pub fn write_off(mesh: &TriMesh, path: impl AsRef<Path>) -> Result<(), MeshIoError> {
+    if mesh.solid_labels().is_some() {
+        return Err(MeshIoError::LabelsNeedPly {
+            path: path.as_ref().to_path_buf(),
+        });
+    }
     write_atomically(path.as_ref(), format_off(mesh).as_bytes())
 }
 
@@ -233,8 +268,17 @@ fn write_body(mesh: &TriMesh, out: &mut String) {
         let [x, y, z] = [v.x, v.y, v.z].map(RoundTrip);
         let _ = writeln!(out, "{x} {y} {z}");
     }
-    for [a, b, c] in &mesh.faces {
-        let _ = writeln!(out, "3 {a} {b} {c}");
+    match mesh.solid_labels() {
+        Some(labels) => {
+            for ([a, b, c], &solid) in mesh.faces.iter().zip(labels) {
+                let _ = writeln!(out, "3 {a} {b} {c} {}", u8::from(solid));
+            }
+        }
+        None => {
+            for [a, b, c] in &mesh.faces {
+                let _ = writeln!(out, "3 {a} {b} {c}");
+            }
+        }
     }
 }
 
@@ -428,7 +472,8 @@ fn capacity_for(n: usize) -> usize {
     n.min(1 << 20)
 }
 
-type MeshData = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
+/// Vertices, faces and the solid labels if the file has them.
+type MeshData = (Vec<Vector3<f64>>, Vec<[u32; 3]>, Option<Vec<bool>>);
 
 fn parse_off(lines: &mut DataLines) -> Result<MeshData, MeshIoError> {
     let header = lines.expect_tokens(|| "the `OFF` header".into())?;
@@ -465,7 +510,7 @@ fn parse_off(lines: &mut DataLines) -> Result<MeshData, MeshIoError> {
         faces.push(lines.triangle(f, &tokens, n_vertices)?);
     }
     lines.expect_end()?;
-    Ok((vertices, faces))
+    Ok((vertices, faces, None))
 }
 
 /// One declared PLY property: a scalar, or a list with its length in front.
@@ -585,9 +630,14 @@ fn parse_ply(lines: &mut DataLines) -> Result<MeshData, MeshIoError> {
         .iter()
         .position(|p| p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index"))
         .ok_or_else(|| missing("a `property list ... vertex_indices` of the faces"))?;
+    let solid_slot = face_element
+        .properties
+        .iter()
+        .position(|p| !p.is_list && p.name == "solid");
 
     let mut vertices = Vec::with_capacity(capacity_for(n_vertices));
     let mut faces = Vec::with_capacity(capacity_for(face_element.count));
+    let mut labels = solid_slot.map(|_| Vec::with_capacity(capacity_for(face_element.count)));
     for element in &elements {
         for item in 0..element.count {
             let tokens =
@@ -599,11 +649,26 @@ fn parse_ply(lines: &mut DataLines) -> Result<MeshData, MeshIoError> {
             } else if element.name == "face" {
                 let list = &tokens[slots[index_slot].clone()];
                 faces.push(lines.triangle(item, list, n_vertices)?);
+                if let (Some(slot), Some(labels)) = (solid_slot, labels.as_mut()) {
+                    let token = tokens[slots[slot].clone()][0];
+                    labels.push(match token {
+                        "0" => false,
+                        "1" => true,
+                        _ => {
+                            return Err(MeshIoError::BadSolidLabel {
+                                path: lines.path.to_path_buf(),
+                                line: lines.line,
+                                face: item,
+                                token: token.to_string(),
+                            })
+                        }
+                    });
+                }
             }
         }
     }
     lines.expect_end()?;
-    Ok((vertices, faces))
+    Ok((vertices, faces, labels))
 }
 
 /// Token ranges of each property of one element record (a list's range includes its

@@ -6,12 +6,14 @@
 //! face repeats a vertex, and the Euler characteristic `V - E + F` is 2 (genus 0,
 //! the topology of a vesicle). Faces are counter-clockwise seen from outside.
 
+pub mod composite;
 pub mod icosphere;
 pub mod io;
 pub mod quality;
 pub mod solid;
 pub mod topology;
 
+pub use composite::{composite_net, CompositeNet, CompositeNetError, CompositeNetSpec};
 pub use icosphere::{icosphere, IcosphereError};
 pub use io::{read_mesh, write_mesh, write_off, write_ply, MeshFormat, MeshIoError};
 pub use quality::MeshQuality;
@@ -60,12 +62,16 @@ pub enum MeshError {
     InwardOrientation { volume: f64 },
 }
 
-/// A validated closed, oriented, genus-0 triangle mesh.
+/// A validated closed, oriented, genus-0 triangle mesh, optionally carrying the
+/// solid domain it was made for (a composite control net, [`composite`]): per face,
+/// whether it is solid; the solid faces form one disc (checked when attached,
+/// [`TriMesh::with_solid_labels`]).
 #[derive(Clone, Debug)]
 pub struct TriMesh {
     pub vertices: Vec<Vector3<f64>>,
     pub faces: Vec<[u32; 3]>,
     topology: Topology,
+    solid_labels: Option<Vec<bool>>,
 }
 
 impl TriMesh {
@@ -82,6 +88,7 @@ impl TriMesh {
             vertices,
             faces,
             topology,
+            solid_labels: None,
         };
         let volume = mesh.polyhedral_volume();
         if volume < 0.0 {
@@ -92,6 +99,11 @@ impl TriMesh {
 
     pub fn topology(&self) -> &Topology {
         &self.topology
+    }
+
+    /// The solid labels the net carries (one per face), if it is a composite net.
+    pub fn solid_labels(&self) -> Option<&[bool]> {
+        self.solid_labels.as_deref()
     }
 
     pub fn n_vertices(&self) -> usize {
@@ -133,6 +145,7 @@ impl TriMesh {
             vertices,
             faces: self.faces.clone(),
             topology: self.topology.clone(),
+            solid_labels: self.solid_labels.clone(),
         }
     }
 }

@@ -70,6 +70,69 @@ pub enum SolidError {
     InvertedFace { face: usize },
     #[error("the initial shape is not a valid mesh: {0}")]
     InvalidMesh(#[from] MeshError),
+    #[error("the solid labels number {labels}, but the mesh has {faces} faces (one label per face)")]
+    LabelCount { labels: usize, faces: usize },
+    #[error("the solid labels leave no vertex inside the solid (every solid vertex is on its rim); a solid domain needs interior control points")]
+    NoInteriorVertex,
+    #[error("solid_fraction = {given} does not match the composite net, which was made for solid_fraction = {net} (its solid rim lies on that cap's circle): give solid_fraction = {net}, or generate a net for {given}")]
+    FractionMismatch { given: f64, net: f64 },
+    #[error("rim vertex {vertex} of the labelled solid is at height z = {height} and radius {radius}, not on the circle z = {expected} of the unit sphere: the net's rim must lie on the cap's circle")]
+    RimOffCapCircle {
+        vertex: u32,
+        height: f64,
+        radius: f64,
+        expected: f64,
+    },
+}
+
+/// How far a rim vertex of a labelled net may lie from the cap's circle: the rim is
+/// written at the circle to the last bits, so anything more is a different cap.
+pub const RIM_CIRCLE_TOLERANCE: f64 = 1e-9;
+
+/// The area fraction Φ' of the spherical cap cut for a solid fraction Φ, Φ' = Φ/(1 − Φ):
+/// its flattened disc beside the remaining fluid has the area ratio Φ (derivation in
+/// [`crate::model::vesicle`]). A composite net puts its rim on the circle of this cap.
+pub fn cap_fraction_of(solid_fraction: f64) -> f64 {
+    solid_fraction / (1.0 - solid_fraction)
+}
+
+/// The inverse of [`cap_fraction_of`]: Φ = Φ'/(1 + Φ').
+pub fn solid_fraction_of_cap(cap_fraction: f64) -> f64 {
+    cap_fraction / (1.0 + cap_fraction)
+}
+
+impl TriMesh {
+    /// Attaches solid labels (one per face) to the net, checking that the solid faces
+    /// form one disc with at least one interior vertex and a simple boundary loop.
+    pub fn with_solid_labels(mut self, labels: Vec<bool>) -> Result<TriMesh, SolidError> {
+        if labels.len() != self.n_faces() {
+            return Err(SolidError::LabelCount {
+                labels: labels.len(),
+                faces: self.n_faces(),
+            });
+        }
+        let rim = disc_boundary(&self, &labels)?;
+        if vertices_of_faces(&self, &labels).len() <= rim.len() {
+            return Err(SolidError::NoInteriorVertex);
+        }
+        self.solid_labels = Some(labels);
+        Ok(self)
+    }
+
+    /// The rim of the labelled solid (as [`SolidDomain::boundary_vertices`]), if any.
+    pub fn solid_rim(&self) -> Option<Vec<u32>> {
+        let labels = self.solid_labels()?;
+        disc_boundary(self, labels).ok()
+    }
+
+    /// The cap fraction Φ' whose circle carries the labelled solid's rim
+    /// ((1 − z)/2 at the rim's mean height), if the net is labelled.
+    pub fn rim_cap_fraction(&self) -> Option<f64> {
+        let rim = self.solid_rim()?;
+        let mean_height =
+            rim.iter().map(|&v| self.vertices[v as usize].z).sum::<f64>() / rim.len() as f64;
+        Some((1.0 - mean_height) / 2.0)
+    }
 }
 
 /// The solid domain on a control mesh and its flat reference configuration.
@@ -150,6 +213,9 @@ pub fn align_cap(mesh: &TriMesh, solid_fraction: f64) -> Result<CapAlignment, So
         return Err(SolidError::NotOnUnitSphere { vertex, radius });
     }
 
+    if let Some(labels) = mesh.solid_labels() {
+        return align_labelled(mesh, labels, solid_fraction);
+    }
     let cap_height = 1.0 - 2.0 * solid_fraction;
     let cap_angle = cap_height.acos();
     let face_fraction: Vec<f64> = (0..mesh.n_faces())
@@ -213,6 +279,42 @@ pub fn align_cap(mesh: &TriMesh, solid_fraction: f64) -> Result<CapAlignment, So
         aligned: TriMesh::new(positions, mesh.faces.clone())?,
         cap_angle,
         face_is_solid,
+        boundary_vertices,
+    })
+}
+
+/// The cap of a net that carries its solid labels (a composite net): the labels are
+/// kept as they are and the rim must already lie on the circle θ = θ_c (to
+/// [`RIM_CIRCLE_TOLERANCE`]); it is put exactly on the cap's plane, and nothing is
+/// relaxed (the net was made for this cap).
+fn align_labelled(
+    mesh: &TriMesh,
+    labels: &[bool],
+    cap_fraction: f64,
+) -> Result<CapAlignment, SolidError> {
+    let cap_height = 1.0 - 2.0 * cap_fraction;
+    let boundary_vertices = disc_boundary(mesh, labels)?;
+    let mut positions = mesh.vertices.clone();
+    for &v in &boundary_vertices {
+        let p = &mut positions[v as usize];
+        let radius = p.norm();
+        if (p.z - cap_height).abs() > RIM_CIRCLE_TOLERANCE
+            || (radius - 1.0).abs() > RIM_CIRCLE_TOLERANCE
+        {
+            return Err(SolidError::RimOffCapCircle {
+                vertex: v,
+                height: p.z,
+                radius,
+                expected: cap_height,
+            });
+        }
+        p.z = cap_height;
+    }
+    check_not_inverted(mesh, &positions)?;
+    Ok(CapAlignment {
+        aligned: TriMesh::new(positions, mesh.faces.clone())?,
+        cap_angle: cap_height.acos(),
+        face_is_solid: labels.to_vec(),
         boundary_vertices,
     })
 }

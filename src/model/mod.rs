@@ -56,6 +56,7 @@ use std::ops::Range;
 use std::sync::Arc;
 
 pub mod check;
+pub mod rim;
 pub mod sampled;
 pub mod vesicle;
 

@@ -35,7 +35,8 @@ use crate::assembly::{Assembler, Assembly, Integrand};
 use crate::energy::{Helfrich, Order, SvkMaterial};
 use crate::error::{check_open_range, Error, Result};
 use crate::geometry::SurfaceIntegrals;
-use crate::mesh::{flat_cap, SolidDomain, TriMesh};
+use crate::mesh::solid::{cap_fraction_of, solid_fraction_of_cap};
+use crate::mesh::{flat_cap, SolidDomain, SolidError, TriMesh};
 use crate::subdivision::refine::{loop_subdivide, subdivide_points};
 use crate::subdivision::{LoopSurface, TriangleRule};
 use nalgebra::Vector3;
@@ -79,9 +80,18 @@ pub fn check_reduced_volume(
 
 /// The flat-cap initial shape and solid domain for a solid fraction Φ on a control
 /// mesh of the unit sphere: the cap is cut at Φ' = Φ/(1 − Φ) (module doc).
+///
+/// A composite net (one carrying its solid labels, [`crate::mesh::composite`]) keeps
+/// its labels and rim; it must have been made for this Φ.
 pub fn flat_cap_start(sphere: &TriMesh, phi: f64) -> Result<(TriMesh, SolidDomain)> {
     let phi = check_solid_fraction(phi)?;
-    Ok(flat_cap(sphere, phi / (1.0 - phi))?)
+    if let Some(cap) = sphere.rim_cap_fraction() {
+        let net = solid_fraction_of_cap(cap);
+        if (net - phi).abs() > 1e-9 {
+            return Err(SolidError::FractionMismatch { given: phi, net }.into());
+        }
+    }
+    Ok(flat_cap(sphere, cap_fraction_of(phi))?)
 }
 
 /// How the solid's membrane (strain) energy is integrated ([`super`] module doc).
@@ -246,6 +256,12 @@ impl Vesicle {
                     shape,
                     Some((domain.face_is_solid, domain.reference_vertices)),
                 )
+            }
+            None if sphere.solid_labels().is_some() => {
+                return Err(Error::Missing {
+                    field: "solid_fraction",
+                    how: "--solid-fraction PHI (or solid_fraction in the scene's [parameters]): the mesh is a composite net with a labelled solid",
+                })
             }
             None => (sphere.clone(), None),
         };
