@@ -71,7 +71,9 @@ fn main() {
             }
         }
     });
-    println!("Composite vesicle Φ = 0.15, gradient + Hessian assembly, 1 thread, median of {reps}.\n");
+    println!(
+        "Composite vesicle Φ = 0.15, gradient + Hessian assembly, 1 thread, median of {reps}.\n"
+    );
     println!("| mesh | vertices | elements | irregular vertices | elements at an irregular vertex | wall (s) | per element (µs) |");
     println!("|---|---:|---:|---:|---:|---:|---:|");
     for ((name, v), t) in cases.iter().zip(times.iter_mut()) {

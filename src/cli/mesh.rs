@@ -13,13 +13,13 @@ use super::{initial_shape, shown, Report, SolidInput};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use vesicle::error::{Error, Result};
-use vesicle::model::rim::RimFidelity;
-use vesicle::model::{Parameters, Vesicle};
 use vesicle::mesh::composite::DEFAULT_GRADING;
 use vesicle::mesh::{
     composite_net, flat_cap, icosphere, solid::cap_fraction_of, write_mesh, CompositeNetSpec,
     MeshFormat, MeshQuality,
 };
+use vesicle::model::rim::RimFidelity;
+use vesicle::model::{Parameters, Vesicle};
 
 #[derive(Subcommand, Debug)]
 pub enum MeshCommand {
@@ -50,7 +50,12 @@ pub struct CompositeArgs {
     #[arg(long, value_name = "S", default_value_t = 1)]
     seed: u64,
     /// Rotation of the whole net about the solid's axis, in degrees.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true, default_value_t = 0.0)]
+    #[arg(
+        long,
+        value_name = "DEG",
+        allow_negative_numbers = true,
+        default_value_t = 0.0
+    )]
     rotation_deg: f64,
     /// Output file (.ply: the solid labels are a face property).
     #[arg(short, long, value_name = "FILE")]

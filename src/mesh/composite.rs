@@ -47,7 +47,6 @@
 
 use super::quality::MeshQuality;
 use super::solid::cap_fraction_of;
-// The rim strip is tuned for the default (conformal) flattening, ReferenceProjection::Conformal.
 use super::{MeshError, SolidError, TriMesh};
 use crate::random::SplitMix;
 use nalgebra::Vector3;
@@ -238,7 +237,8 @@ fn layout(spec: &CompositeNetSpec) -> Result<Layout, CompositeNetError> {
     // spacing h, the rest at H at least (equilateral triangles: 2/(√3 s²) vertices per area).
     let density = |s: f64| 2.0 / (3f64.sqrt() * s * s);
     let fine_area = 2.0 * PI * (1.0 - (cap_angle + BAND_RINGS as f64 * h).min(PI).cos());
-    let estimate = fine_area * density(h) + (4.0 * PI - fine_area).max(0.0) * density(fluid_spacing);
+    let estimate =
+        fine_area * density(h) + (4.0 * PI - fine_area).max(0.0) * density(fluid_spacing);
     if !estimate.is_finite() || estimate > MAX_VERTICES as f64 {
         return Err(CompositeNetError::TooManyVertices {
             value: n,
@@ -292,7 +292,11 @@ fn rings(cap_angle: f64, n: usize, h: f64, big_h: f64, grading: f64) -> Vec<Ring
     let mut fluid = Vec::new();
     let (mut theta, mut s) = (cap_angle, h);
     for k in 0.. {
-        let next = if k < BAND_RINGS { h } else { (s * grading).min(big_h) };
+        let next = if k < BAND_RINGS {
+            h
+        } else {
+            (s * grading).min(big_h)
+        };
         let at = theta + row(s, next);
         if PI - at < next {
             break;
@@ -437,7 +441,11 @@ fn fan(centre: u32, ring: &[u32], south: bool, faces: &mut Vec<[u32; 3]>) {
     let n = ring.len();
     for k in 0..n {
         let (a, b) = (ring[k], ring[(k + 1) % n]);
-        faces.push(if south { [centre, b, a] } else { [centre, a, b] });
+        faces.push(if south {
+            [centre, b, a]
+        } else {
+            [centre, a, b]
+        });
     }
 }
 
@@ -577,7 +585,10 @@ fn smooth(points: &mut [Vector3<f64>], faces: &[[u32; 3]], held: &HashSet<u32>, 
             if held.contains(&(v as u32)) {
                 continue;
             }
-            let mean: Vector3<f64> = neighbours[v].iter().map(|&w| points[w as usize]).sum::<Vector3<f64>>()
+            let mean: Vector3<f64> = neighbours[v]
+                .iter()
+                .map(|&w| points[w as usize])
+                .sum::<Vector3<f64>>()
                 / neighbours[v].len() as f64;
             let old = points[v];
             let moved = (old + SMOOTHING_STEP * (mean - old)).normalize();

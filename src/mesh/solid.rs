@@ -70,7 +70,9 @@ pub enum SolidError {
     InvertedFace { face: usize },
     #[error("the initial shape is not a valid mesh: {0}")]
     InvalidMesh(#[from] MeshError),
-    #[error("the solid labels number {labels}, but the mesh has {faces} faces (one label per face)")]
+    #[error(
+        "the solid labels number {labels}, but the mesh has {faces} faces (one label per face)"
+    )]
     LabelCount { labels: usize, faces: usize },
     #[error("the solid labels leave no vertex inside the solid (every solid vertex is on its rim); a solid domain needs interior control points")]
     NoInteriorVertex,
@@ -129,8 +131,11 @@ impl TriMesh {
     /// ((1 − z)/2 at the rim's mean height), if the net is labelled.
     pub fn rim_cap_fraction(&self) -> Option<f64> {
         let rim = self.solid_rim()?;
-        let mean_height =
-            rim.iter().map(|&v| self.vertices[v as usize].z).sum::<f64>() / rim.len() as f64;
+        let mean_height = rim
+            .iter()
+            .map(|&v| self.vertices[v as usize].z)
+            .sum::<f64>()
+            / rim.len() as f64;
         Some((1.0 - mean_height) / 2.0)
     }
 }
