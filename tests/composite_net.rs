@@ -143,11 +143,15 @@ fn the_solid_is_refined_and_the_far_fluid_coarse() {
     );
 }
 
-/// The vertices of `mesh` that some rotation about z by 2πj/N (j = 1..N−1, the only
-/// rotations that map the rim onto itself) carries onto a vertex: every one if the net
-/// had that symmetry.
+/// The largest fraction of the solid's vertices off the rim strip that a rotation about
+/// z by 2πj/N (j = 1..N−1, the only rotations that map the rim onto itself) carries
+/// onto a vertex: 1 if the net had that symmetry.
 fn best_symmetric_fraction(mesh: &TriMesh, n: usize) -> f64 {
-    let rim: std::collections::HashSet<u32> = rim_of(mesh).into_iter().collect();
+    // The rim strip (the rim and its neighbours) has the N-fold symmetry of the rim itself.
+    let rim: std::collections::HashSet<u32> = rim_of(mesh)
+        .into_iter()
+        .flat_map(|v| std::iter::once(v).chain(mesh.topology().one_ring(v).iter().copied()))
+        .collect();
     let solid: Vec<_> = (0..mesh.n_vertices() as u32)
         .filter(|v| !rim.contains(v) && mesh.vertices[*v as usize].z > 0.0)
         .map(|v| mesh.vertices[v as usize])

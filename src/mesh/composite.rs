@@ -268,8 +268,10 @@ fn rings(cap_angle: f64, n: usize, h: f64, big_h: f64, grading: f64) -> Vec<Ring
     };
     // Inside: the first ring at θ = h, then evenly up to the rim.
     let mut rings = Vec::new();
-    let first = h.min(0.6 * cap_angle);
-    let gaps = (((cap_angle - first) / row(h, h)).round() as usize).max(1);
+    // At least two rings inside: the one next to the rim has N points (the rim strip),
+    // too many to close around the centre point.
+    let first = h.min(0.5 * cap_angle);
+    let gaps = (((cap_angle - first) / row(h, h)).round() as usize).max(2);
     for j in 0..gaps {
         rings.push(ring(
             first + (cap_angle - first) * j as f64 / gaps as f64,
