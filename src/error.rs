@@ -7,11 +7,11 @@ use crate::analysis::AnalysisError;
 use crate::checks::OutOfRange;
 use crate::geometry::GeometryError;
 use crate::io::run_file::RunFileError;
-use crate::mesh::{IcosphereError, MeshError, MeshIoError, SolidError};
 use crate::io::IoError;
 use crate::model::ModelError;
 use crate::numerics::continuation::ContinuationError;
 use crate::numerics::linear::FactorError;
+use crate::mesh::{CompositeNetError, IcosphereError, MeshError, MeshIoError, SolidError};
 use crate::render::RenderError;
 use crate::stability::StabilityError;
 use crate::subdivision::patch::PatchError;
@@ -27,6 +27,8 @@ pub enum Error {
     Icosphere(#[from] IcosphereError),
     #[error(transparent)]
     Solid(#[from] SolidError),
+    #[error(transparent)]
+    CompositeNet(#[from] CompositeNetError),
     #[error(transparent)]
     Patch(#[from] PatchError),
     #[error(transparent)]

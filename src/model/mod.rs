@@ -57,6 +57,7 @@ use std::sync::Arc;
 
 pub mod check;
 pub mod error;
+pub mod rim;
 pub mod sampled;
 pub mod state;
 pub mod vesicle;
