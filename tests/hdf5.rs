@@ -696,7 +696,11 @@ fn check_described(path: &Path) -> (usize, usize) {
             }
         }
     }
-    let file = h5::File::open(path).unwrap();
+    // Locking off, as the run-file reader opens.
+    let file = h5::File::with_options()
+        .with_fapl(|fapl| fapl.file_locking(false))
+        .open(path)
+        .unwrap();
     let (mut datasets, mut attrs) = (Vec::new(), Vec::new());
     walk(&file, "", &mut datasets, &mut attrs);
     attrs.sort();
@@ -727,7 +731,10 @@ fn every_dataset_and_attribute_says_its_units_and_meaning() {
         "{datasets} datasets, {attrs} attributes"
     );
     // The units are those of docs/conventions.md.
-    let file = hdf5_metno::File::open(&path).unwrap();
+    let file = hdf5_metno::File::with_options()
+        .with_fapl(|fapl| fapl.file_locking(false))
+        .open(&path)
+        .unwrap();
     let units = |ds: &str| -> String {
         let v: hdf5_metno::types::VarLenUnicode = file
             .dataset(ds)

@@ -36,6 +36,9 @@ def xdmf_check(h5_path, f):
     root = ET.parse(xdmf).getroot()
     problems, grids = [], root.findall("./Domain/Grid/Grid")
     for item in root.iter("DataItem"):
+        if item.get("Format") == "XML":  # a state's scalar, written inline
+            float(item.text)
+            continue
         name, _, path = item.text.strip().partition(":")
         dims = [int(d) for d in item.get("Dimensions").split()]
         if name != h5_path.name:

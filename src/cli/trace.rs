@@ -303,6 +303,17 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         (Some(end), Sign::Plus) => settings.lambda_max = end,
         (None, _) => {}
     }
+    // The arclength column continues across a resume (the trace restarts at s = 0);
+    // read before the writer opens the file (HDF5 refuses a second open with other
+    // locking flags).
+    let arclength0 = match resuming {
+        true => RunFile::open(out)?
+            .branch_column("arclength")?
+            .last()
+            .copied()
+            .unwrap_or(0.0),
+        false => 0.0,
+    };
     let mut writer = if resuming {
         RunWriter::append(out)?
     } else {
@@ -318,15 +329,6 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             first,
             solve.force,
         )?
-    };
-    // The arclength column continues across a resume (the trace restarts at s = 0).
-    let arclength0 = match resuming {
-        true => RunFile::open(out)?
-            .branch_column("arclength")?
-            .last()
-            .copied()
-            .unwrap_or(0.0),
-        false => 0.0,
     };
     writer.begin_trace_segment(&TraceSegment {
         first_state: writer.n_states(),

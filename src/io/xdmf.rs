@@ -55,8 +55,9 @@ pub const POINT_FIELDS: [(&str, &str); 3] = [
     ("strain_norm", "strain_norm"),
 ];
 
-/// Vector point fields: (dataset name in the state group, shown name). `Normals` is
-/// the name VTK readers take as the surface normals.
+/// Vector point fields: (dataset name in the state group, shown name). XDMF has no
+/// attribute type for normals, so ParaView shows `Normals` as an ordinary vector
+/// (docs/hdf5-layout.md says how to shade with it).
 pub const VECTOR_FIELDS: [(&str, &str); 3] = [
     ("surface_points", "position"),
     ("displacement", "displacement"),
