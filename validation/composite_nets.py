@@ -17,7 +17,7 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BIN = os.path.join(ROOT, "target", "release", "vesicle")
+BIN = os.environ.get("VESICLE_BIN", os.path.join(ROOT, "target", "release", "vesicle"))
 
 
 def net(phi, n, extra=()):
