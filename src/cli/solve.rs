@@ -57,6 +57,7 @@ use vesicle::model::{check_reduced_volume, Parameters, SurfaceSampler, Vesicle};
 use vesicle::solve::newton::{
     Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver, State, Targets,
 };
+use vesicle::solve::LinearSolverStats;
 use vesicle::subdivision::refine::subdivide_points;
 
 /// Default aspect ratios (height over diameter) of the ellipsoidal starts.
@@ -574,6 +575,38 @@ struct Solved {
     eq: Equilibrium,
     solve_s: f64,
     write_s: f64,
+    /// Factorizations of this solve: the Hessian's and the stability analysis'.
+    linear: (LinearSolverStats, LinearSolverStats),
+}
+
+/// The `linear_solver` object of a summary: the stabilized Hessian's factor
+/// (ordering, fill, symbolic analysis, the numeric factorizations counted in
+/// `work`) and the same for the stability analysis' reduced Hessian; per Newton
+/// iteration when `iterations` is given.
+pub(crate) fn linear_solver_json(
+    analysis: (LinearSolverStats, LinearSolverStats),
+    work: (LinearSolverStats, LinearSolverStats),
+    iterations: Option<usize>,
+) -> serde_json::Value {
+    let one = |a: LinearSolverStats, w: LinearSolverStats| {
+        serde_json::json!({
+            "ordering": a.ordering,
+            "factor_nnz": a.factor_nnz,
+            "factorizations": w.factorizations,
+            "symbolic_s": a.symbolic_s,
+            "factorization_s": w.factorization_s,
+        })
+    };
+    let mut value = one(analysis.0, work.0);
+    if let Some(n) = iterations {
+        value["factorizations_per_iteration"] = if n > 0 {
+            (work.0.factorizations as f64 / n as f64).into()
+        } else {
+            serde_json::Value::Null
+        };
+    }
+    value["stability"] = one(analysis.1, work.1);
+    value
 }
 
 pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandError> {
@@ -669,6 +702,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             fluid_area: vesicle.fluid_area_target,
             volume: vesicle.reduced.volume_at(vbar),
         };
+        let before = solver.linear_solver();
         let result = match &origin.start {
             StartState::Stored(_, anchor, solved_at) if i == 0 && *solved_at == vbar => {
                 solver.restart(current.clone(), anchor, targets)
@@ -690,6 +724,8 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             }
         };
         let solve_s = t.elapsed().as_secs_f64();
+        let after = solver.linear_solver();
+        let linear = (after.0.since(before.0), after.1.since(before.1));
         let t_write = Instant::now();
         let scalars = StateScalars::of(vesicle, &eq, vbar);
         let index = match (&mut writer, &sampler) {
@@ -718,6 +754,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             eq,
             solve_s,
             write_s,
+            linear,
         });
     }
     let n_stored = writer.as_ref().map(RunWriter::n_states);
@@ -726,8 +763,11 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     }
     let total_s = t_total.elapsed().as_secs_f64();
 
+    let analysis = solver.linear_solver();
     if let ([one], 1) = (solved.as_slice(), inputs.vbar.len()) {
-        return Ok(single_report(args, &origin, &settings, one, total_s)?);
+        return Ok(single_report(
+            args, &origin, &settings, one, analysis, total_s,
+        )?);
     }
     let mut report = Report::new(format!(
         "sweep of {} over v̄ = {:?} from the {} start (energies reduced by 8πB_f)",
@@ -745,6 +785,15 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         .map(state_entry)
         .collect::<Result<Vec<Report>, Error>>()?;
     report.put("states", states)?;
+    let work = solved.iter().fold(
+        (LinearSolverStats::default(), LinearSolverStats::default()),
+        |(h, s), one| (h.add(one.linear.0), s.add(one.linear.1)),
+    );
+    let iterations = solved.iter().map(|one| one.scalars.iterations).sum();
+    report.put(
+        "linear_solver",
+        linear_solver_json(analysis, work, Some(iterations)),
+    )?;
     report.put("total_s", total_s)?;
     report.put("parameters", vesicle.parameters)?;
     report.put("settings", settings)?;
@@ -778,6 +827,7 @@ fn state_entry(s: &Solved) -> Result<Report, Error> {
     put_scalars(&mut entry, &s.scalars)?;
     entry.put("solve_s", s.solve_s)?;
     entry.put("write_s", s.write_s)?;
+    entry.put("factorizations", s.linear.0.factorizations)?;
     Ok(entry)
 }
 
@@ -787,6 +837,7 @@ fn single_report(
     origin: &Origin,
     settings: &NewtonSettings,
     solved: &Solved,
+    analysis: (LinearSolverStats, LinearSolverStats),
     total_s: f64,
 ) -> Result<Report, Error> {
     let vesicle = &origin.vesicle;
@@ -839,6 +890,10 @@ fn single_report(
             // Includes building the vesicle and the solver, unlike the solver's own.
             "total_s": total_s,
         }),
+    )?;
+    report.put(
+        "linear_solver",
+        linear_solver_json(analysis, solved.linear, Some(solved.scalars.iterations)),
     )?;
     report.put("parameters", vesicle.parameters)?;
     report.put("settings", settings)?;

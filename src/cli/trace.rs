@@ -34,7 +34,9 @@
 //! points (their index in the file, v̄, Ē, γ̄, γ̃, P̄, the stability count on either
 //! side, the crossing eigenvalue and the null vectors' eigenvalues).
 
-use super::solve::{new_writer, origin, refused, Inputs, SolveArgs, Start, StartState};
+use super::solve::{
+    linear_solver_json, new_writer, origin, refused, Inputs, SolveArgs, Start, StartState,
+};
 use super::{shown, CommandError, Report};
 use clap::{ArgMatches, Args};
 use std::io::Write as _;
@@ -49,7 +51,6 @@ use vesicle::io::run_file::{
 use vesicle::io::Scene;
 use vesicle::model::{check_reduced_volume, SurfaceSampler};
 use vesicle::solve::newton::{NewtonSolver, Targets};
-use vesicle::stability::Stability;
 
 #[derive(Args, Debug)]
 pub struct TraceArgs {
@@ -319,12 +320,14 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         )?
     };
     let sampler = SurfaceSampler::new(vesicle)?;
-    // Its own analysis (the solver's is borrowed by the trace).
+    // Its own workspace (the solver's is borrowed by the trace), on the solver's
+    // symbolic analysis.
     let mut spectrum = match args.eigenvalues {
         Some(0) => return Err(refused("eigenvalues", 0, "1, 2, ...").into()),
-        Some(k) => Some((k, Stability::new(vesicle).map_err(Error::from)?)),
+        Some(k) => Some((k, solver.stability().clone())),
         None => None,
     };
+    let linear_before = solver.linear_solver();
     let mut newton_iterations = Vec::new();
     // Wall time from one accepted state to the next (step, detection, writing).
     let mut step_s = Vec::new();
@@ -462,6 +465,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     report.put("states", n_stored)?;
     report.put("accepted_steps", trace.accepted_steps)?;
     report.put("rejected_steps", trace.rejected_steps)?;
+    let iterations = newton_iterations.iter().sum();
     report.put("newton_iterations", newton_iterations)?;
     report.put("step_s", step_s)?;
     report.put("vbar_first", trace.states.first().map(|s| s.lambda))?;
@@ -478,6 +482,18 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     report.put("branch_points", of_kind(SpecialPointKind::BranchPoint))?;
     report.put("resumed", resuming)?;
     report.put("wall_s", trace.wall_s)?;
+    let analysis = solver.linear_solver();
+    let mut work = (
+        analysis.0.since(linear_before.0),
+        analysis.1.since(linear_before.1),
+    );
+    if let Some((_, stability)) = &spectrum {
+        work.1 = work.1.add(stability.linear_solver());
+    }
+    report.put(
+        "linear_solver",
+        linear_solver_json(analysis, work, Some(iterations)),
+    )?;
     report.put("settings", settings)?;
     Ok(report)
 }

@@ -2,8 +2,9 @@
 //!
 //! A symmetric matrix's upper triangle on a fixed CSC pattern — the control-point
 //! Hessian of [`crate::assembly`], or the Hessian reduced to normal displacements of
-//! [`crate::stability`] — is analysed once (fill-reducing AMD ordering, elimination tree, supernodes) and
-//! factored numerically at every Newton step without pivoting: `A = L D Lᵀ` with D
+//! [`crate::stability`] — is analysed once (fill-reducing ordering of
+//! [`super::ordering`], elimination tree, supernodes) and factored numerically at
+//! every Newton step without pivoting: `A = L D Lᵀ` with D
 //! diagonal. Unpivoted LDLᵀ exists for the indefinite but non-singular matrices met
 //! here (a stable equilibrium under negative tension is indefinite on the full space,
 //! and tangential regularization removes the fluid's near-zero modes); a zero or
@@ -12,16 +13,33 @@
 //! negative eigenvalues for free ([`Inertia`]). The bordered (KKT) rows are not put
 //! into this matrix — its zero block would break unpivoted LDLᵀ — but eliminated by
 //! extra solves (see [`super::newton`]).
+//!
+//! The symbolic analysis is shared by every copy of a factor ([`Clone`] gives a new
+//! numeric workspace on the same analysis), and each factor counts its numeric
+//! factorizations and their time ([`LinearSolverStats`]).
+//!
+//! # Threads and reproducibility
+//! The numeric factorization and the solves run on the rayon pool
+//! (`Par::rayon` with the pool's thread count, read when the factor is made). faer's
+//! supernodal LDLᵀ visits the supernodes in a fixed order and splits only the dense
+//! work inside a supernode among threads; the ordering (fixed-seed METIS, or AMD)
+//! depends on the pattern alone. Whether L is bitwise the same for every thread
+//! count is measured, not assumed: tests/linear.rs factors one matrix in pools of 1
+//! and 2 threads and compares the bits (validation/PERFORMANCE.md states what holds).
 
+use super::ordering::{self, Ordering, OrderingError};
 use crate::assembly::HessianPattern;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
+use std::sync::Arc;
+use std::time::Instant;
 
 /// Counts of negative, zero and positive eigenvalues.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -35,6 +53,8 @@ pub struct Inertia {
 pub enum FactorError {
     #[error("symbolic analysis failed: {0}")]
     Symbolic(String),
+    #[error("fill-reducing ordering failed: {0}")]
+    Ordering(#[from] OrderingError),
     #[error("zero pivot at column {index} of the LDLᵀ factorization (singular Hessian)")]
     ZeroPivot { index: usize },
     #[error("non-finite pivot at column {index} of the LDLᵀ factorization")]
@@ -44,6 +64,50 @@ pub enum FactorError {
         column: usize,
         problem: &'static str,
     },
+}
+
+/// The linear algebra of a factor (or of several, summed by [`LinearSolverStats::add`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct LinearSolverStats {
+    /// The fill-reducing ordering ("amd" or "nested-dissection"; "mixed" in a sum of
+    /// factors ordered differently).
+    pub ordering: &'static str,
+    /// Stored entries of L (of every factor summed).
+    pub factor_nnz: usize,
+    /// Numeric LDLᵀ factorizations.
+    pub factorizations: usize,
+    /// Wall time of the symbolic analyses (ordering included).
+    pub symbolic_s: f64,
+    /// Wall time of the numeric factorizations.
+    pub factorization_s: f64,
+}
+
+impl LinearSolverStats {
+    /// The totals of two sets of factors.
+    pub fn add(self, other: LinearSolverStats) -> LinearSolverStats {
+        let ordering = match (self.ordering, other.ordering) {
+            ("", o) | (o, "") => o,
+            (a, b) if a == b => a,
+            _ => "mixed",
+        };
+        LinearSolverStats {
+            ordering,
+            factor_nnz: self.factor_nnz + other.factor_nnz,
+            factorizations: self.factorizations + other.factorizations,
+            symbolic_s: self.symbolic_s + other.symbolic_s,
+            factorization_s: self.factorization_s + other.factorization_s,
+        }
+    }
+
+    /// The work done since `before` (same factors: nnz and ordering are kept).
+    pub fn since(self, before: LinearSolverStats) -> LinearSolverStats {
+        LinearSolverStats {
+            factorizations: self.factorizations - before.factorizations,
+            symbolic_s: self.symbolic_s - before.symbolic_s,
+            factorization_s: self.factorization_s - before.factorization_s,
+            ..self
+        }
+    }
 }
 
 /// The invariants [`SymmetricFactor::with_pattern`] documents.
@@ -70,92 +134,186 @@ fn check_upper_pattern(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result
     Ok(())
 }
 
-/// A symmetric matrix on a fixed pattern, analysed once and factored many times.
-pub struct SymmetricFactor {
+/// The pattern and its symbolic analysis, shared by the copies of a factor.
+struct Analysis {
     n: usize,
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     symbolic: SymbolicCholesky<usize>,
+    ordering: Ordering,
+    symbolic_s: f64,
+}
+
+/// A symmetric matrix on a fixed pattern, analysed once and factored many times.
+pub struct SymmetricFactor {
+    analysis: Arc<Analysis>,
     l_values: Vec<f64>,
     factor_buffer: MemBuffer,
     solve_buffer: MemBuffer,
     solve_columns: usize,
     factored: bool,
     par: Par,
+    factorizations: usize,
+    factorization_s: f64,
+    /// Whether this copy did the symbolic analysis (its time is counted once).
+    analysed_here: bool,
 }
 
 impl SymmetricFactor {
-    /// Symbolic analysis of the control-point Hessian's pattern.
+    /// Symbolic analysis of the control-point Hessian's pattern, each vertex's three
+    /// coordinates one node of the ordering ([`Ordering::Automatic`]).
     pub fn new(pattern: &HessianPattern) -> Result<Self, FactorError> {
-        Self::with_pattern(
-            pattern.n_dofs(),
+        let n = pattern.n_dofs();
+        Self::with_ordering(
+            n,
             pattern.col_ptr().to_vec(),
             pattern.row_idx().to_vec(),
+            &ordering::uniform_groups(n, 3),
+            Ordering::Automatic,
         )
     }
 
     /// Symbolic analysis of any `n × n` upper-triangular CSC pattern: column j lists
     /// its rows in `row_idx[col_ptr[j]..col_ptr[j + 1]]`, strictly increasing, none
     /// below the diagonal, the diagonal included. For matrices that are not a
-    /// control-point Hessian (the continuation samples); a malformed pattern is an
-    /// error, not a panic.
+    /// control-point Hessian (the continuation samples); AMD ordering. A malformed
+    /// pattern is an error, not a panic.
     pub fn with_pattern(
         n: usize,
         col_ptr: Vec<usize>,
         row_idx: Vec<usize>,
     ) -> Result<Self, FactorError> {
+        Self::with_ordering(n, col_ptr, row_idx, &[0, n], Ordering::Amd)
+    }
+
+    /// [`Self::with_pattern`] with the unknowns in the consecutive `groups`
+    /// (`groups[g]..groups[g + 1]`, strictly increasing from 0 to n; the nodes of a
+    /// nested-dissection ordering, [`super::ordering`]) and the given ordering.
+    pub fn with_ordering(
+        n: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+        groups: &[usize],
+        ordering: Ordering,
+    ) -> Result<Self, FactorError> {
         check_upper_pattern(n, &col_ptr, &row_idx)?;
+        let t = Instant::now();
+        let ordering = ordering.resolve(n);
+        let permutation = match ordering {
+            Ordering::NestedDissection => {
+                Some(ordering::nested_dissection(&col_ptr, &row_idx, groups)?)
+            }
+            _ => None,
+        };
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            sym,
-            Side::Upper,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|e| FactorError::Symbolic(format!("{e:?}")))?;
-        let par = Par::rayon(rayon::current_num_threads());
-        let factor_buffer =
-            MemBuffer::new(symbolic.factorize_numeric_ldlt_scratch::<f64>(par, Default::default()));
-        let l_values = vec![0.0; symbolic.len_val()];
-        Ok(SymmetricFactor {
+        let order = match &permutation {
+            Some(p) => SymmetricOrdering::Custom(PermRef::new_checked(&p.forward, &p.inverse, n)),
+            None => SymmetricOrdering::Amd,
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(sym, Side::Upper, order, CholeskySymbolicParams::default())
+                .map_err(|e| FactorError::Symbolic(format!("{e:?}")))?;
+        let analysis = Analysis {
             n,
             col_ptr,
             row_idx,
-            factor_buffer,
-            solve_buffer: MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par)),
-            solve_columns: 1,
             symbolic,
-            l_values,
+            ordering,
+            symbolic_s: t.elapsed().as_secs_f64(),
+        };
+        let mut factor = Self::on(Arc::new(analysis));
+        factor.analysed_here = true;
+        Ok(factor)
+    }
+
+    /// A numeric workspace on an analysis.
+    fn on(analysis: Arc<Analysis>) -> Self {
+        let par = Par::rayon(rayon::current_num_threads());
+        let symbolic = &analysis.symbolic;
+        let factor_buffer =
+            MemBuffer::new(symbolic.factorize_numeric_ldlt_scratch::<f64>(par, Default::default()));
+        let solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
+        SymmetricFactor {
+            l_values: vec![0.0; symbolic.len_val()],
+            factor_buffer,
+            solve_buffer,
+            solve_columns: 1,
             factored: false,
             par,
-        })
+            factorizations: 0,
+            factorization_s: 0.0,
+            analysed_here: false,
+            analysis,
+        }
     }
 
     pub fn dim(&self) -> usize {
-        self.n
+        self.analysis.n
     }
 
     /// Stored entries of the factor L (the fill).
     pub fn factor_nnz(&self) -> usize {
-        self.symbolic.len_val()
+        self.analysis.symbolic.len_val()
+    }
+
+    /// The ordering the analysis used (never [`Ordering::Automatic`]).
+    pub fn ordering(&self) -> Ordering {
+        self.analysis.ordering
+    }
+
+    /// The elimination order: `forward[k]` is the unknown eliminated k-th.
+    pub fn permutation(&self) -> Option<ordering::Permutation> {
+        self.analysis.symbolic.perm().map(|p| {
+            let (forward, inverse) = p.arrays();
+            ordering::Permutation {
+                forward: forward.to_vec(),
+                inverse: inverse.to_vec(),
+            }
+        })
+    }
+
+    /// The pivots D of the last successful factorization, in elimination order.
+    pub fn pivots(&self) -> Vec<f64> {
+        assert!(self.factored, "pivots before a successful factorization");
+        let mut d = Vec::with_capacity(self.dim());
+        for_each_pivot(&self.analysis.symbolic, &self.l_values, |v, _| d.push(v));
+        d
+    }
+
+    /// Ordering, fill, numeric factorizations so far and their times.
+    pub fn stats(&self) -> LinearSolverStats {
+        LinearSolverStats {
+            ordering: self.analysis.ordering.name(),
+            factor_nnz: self.factor_nnz(),
+            factorizations: self.factorizations,
+            symbolic_s: if self.analysed_here {
+                self.analysis.symbolic_s
+            } else {
+                0.0
+            },
+            factorization_s: self.factorization_s,
+        }
     }
 
     /// Numeric LDLᵀ of the matrix with upper-triangle `values`; returns its inertia.
     pub fn factor(&mut self, values: &[f64]) -> Result<Inertia, FactorError> {
+        let t = Instant::now();
+        let result = self.factor_numeric(values);
+        self.factorizations += 1;
+        self.factorization_s += t.elapsed().as_secs_f64();
+        result
+    }
+
+    fn factor_numeric(&mut self, values: &[f64]) -> Result<Inertia, FactorError> {
         self.factored = false;
-        let sym = SymbolicSparseColMatRef::new_checked(
-            self.n,
-            self.n,
-            &self.col_ptr,
-            None,
-            &self.row_idx,
-        );
-        let a = SparseColMatRef::new(sym, values);
+        let a = &*self.analysis;
+        let sym = SymbolicSparseColMatRef::new_checked(a.n, a.n, &a.col_ptr, None, &a.row_idx);
+        let matrix = SparseColMatRef::new(sym, values);
         let stack = MemStack::new(&mut self.factor_buffer);
-        self.symbolic
+        a.symbolic
             .factorize_numeric_ldlt(
                 &mut self.l_values,
-                a,
+                matrix,
                 Side::Upper,
                 LdltRegularization::default(),
                 self.par,
@@ -167,7 +325,7 @@ impl SymmetricFactor {
                     FactorError::ZeroPivot { index }
                 }
             })?;
-        let inertia = inertia_of(&self.symbolic, &self.l_values)?;
+        let inertia = inertia_of(&a.symbolic, &self.l_values)?;
         self.factored = true;
         Ok(inertia)
     }
@@ -175,16 +333,25 @@ impl SymmetricFactor {
     /// Solves A X = B in place for the column-major `n × k` block `rhs`.
     pub fn solve_in_place(&mut self, rhs: &mut [f64], k: usize) {
         assert!(self.factored, "solve before a successful factorization");
-        assert_eq!(rhs.len(), self.n * k);
+        let n = self.dim();
+        assert_eq!(rhs.len(), n * k);
+        let symbolic = &self.analysis.symbolic;
         if k > self.solve_columns {
-            self.solve_buffer =
-                MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(k, self.par));
+            self.solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(k, self.par));
             self.solve_columns = k;
         }
-        let ldlt = LdltRef::new(&self.symbolic, &self.l_values);
-        let mat = MatMut::from_column_major_slice_mut(rhs, self.n, k);
+        let ldlt = LdltRef::new(symbolic, &self.l_values);
+        let mat = MatMut::from_column_major_slice_mut(rhs, n, k);
         let stack = MemStack::new(&mut self.solve_buffer);
         ldlt.solve_in_place_with_conj(Conj::No, mat, self.par, stack);
+    }
+}
+
+/// A new numeric workspace on the same symbolic analysis (not factored; its counts
+/// start at zero).
+impl Clone for SymmetricFactor {
+    fn clone(&self) -> Self {
+        Self::on(Arc::clone(&self.analysis))
     }
 }
 
@@ -209,40 +376,55 @@ pub fn symmetric_product(
     }
 }
 
-/// Signs of the pivots D of a numeric LDLᵀ factorization stored in `values`.
-fn inertia_of(symbolic: &SymbolicCholesky<usize>, values: &[f64]) -> Result<Inertia, FactorError> {
-    let mut inertia = Inertia::default();
-    let mut count = |d: f64, index: usize| -> Result<(), FactorError> {
-        if !d.is_finite() {
-            return Err(FactorError::NonFinitePivot { index });
-        }
-        if d < 0.0 {
-            inertia.negative += 1;
-        } else if d > 0.0 {
-            inertia.positive += 1;
-        } else {
-            return Err(FactorError::ZeroPivot { index });
-        }
-        Ok(())
-    };
+/// Calls `f(d, index)` for every pivot D of a numeric LDLᵀ stored in `values`, in
+/// elimination order.
+fn for_each_pivot(
+    symbolic: &SymbolicCholesky<usize>,
+    values: &[f64],
+    mut f: impl FnMut(f64, usize),
+) {
     match symbolic.raw() {
         SymbolicCholeskyRaw::Simplicial(s) => {
             // Each column of L stores its diagonal entry (here D_jj) first.
             let cp = s.col_ptr();
             for j in 0..s.nrows() {
-                count(values[cp[j]], j)?;
+                f(values[cp[j]], j);
             }
         }
         SymbolicCholeskyRaw::Supernodal(s) => {
-            let f = faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef::new(s, values);
+            let factor =
+                faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef::new(s, values);
             for k in 0..s.n_supernodes() {
-                let node = f.supernode(k);
+                let node = factor.supernode(k);
                 let v = node.val();
                 for i in 0..v.ncols() {
-                    count(v[(i, i)], node.start() + i)?;
+                    f(v[(i, i)], node.start() + i);
                 }
             }
         }
     }
-    Ok(inertia)
+}
+
+/// Signs of the pivots D of a numeric LDLᵀ factorization stored in `values`.
+fn inertia_of(symbolic: &SymbolicCholesky<usize>, values: &[f64]) -> Result<Inertia, FactorError> {
+    let mut inertia = Inertia::default();
+    let mut error = None;
+    for_each_pivot(symbolic, values, |d, index| {
+        if error.is_some() {
+            return;
+        }
+        if !d.is_finite() {
+            error = Some(FactorError::NonFinitePivot { index });
+        } else if d < 0.0 {
+            inertia.negative += 1;
+        } else if d > 0.0 {
+            inertia.positive += 1;
+        } else {
+            error = Some(FactorError::ZeroPivot { index });
+        }
+    });
+    match error {
+        Some(e) => Err(e),
+        None => Ok(inertia),
+    }
 }

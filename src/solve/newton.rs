@@ -175,7 +175,9 @@
 //! [`Equilibrium`] is therefore recounted on the physical Hessian restricted to
 //! normal displacements of the fluid with the rigid motions deflated
 //! ([`crate::stability`]: one assembly and one factorization per solve); the
-//! stabilized count stays available as `stabilized_n_neg`.
+//! stabilized count stays available as `stabilized_n_neg` (that of the last factored
+//! iterate: a converged iterate takes no step and is not factored again, unless a
+//! saddle escape of step 3 may start there).
 //!
 //! Large changes of the targets A_f0, V0 are driven by [`NewtonSolver::solve_to`]
 //! (see [`super::drive`]).
@@ -195,7 +197,7 @@
 //! iterates (full steps) no longer halve it, or no unshifted Newton step lowers the
 //! merit at all; its `last.residual` says how far it got.
 
-use super::linear::{FactorError, Inertia, SymmetricFactor};
+use super::linear::{FactorError, Inertia, LinearSolverStats, SymmetricFactor};
 use crate::assembly::Assembly;
 use crate::energy::Order;
 use crate::model::{Energies, Vesicle};
@@ -544,6 +546,11 @@ impl<'a> NewtonSolver<'a> {
         &mut self.stability
     }
 
+    /// The same, shared (a clone is a new workspace on the same symbolic analysis).
+    pub fn stability(&self) -> &Stability<'a> {
+        &self.stability
+    }
+
     pub fn new(vesicle: &'a Vesicle, settings: NewtonSettings) -> Result<Self, FactorError> {
         let pattern = vesicle.assembler.pattern();
         let factor = SymmetricFactor::new(pattern)?;
@@ -578,6 +585,13 @@ impl<'a> NewtonSolver<'a> {
     /// The vesicle this solver solves.
     pub fn vesicle(&self) -> &'a Vesicle {
         self.vesicle
+    }
+
+    /// The factor of the stabilized Hessian K (Newton, the continuation corrector)
+    /// and that of the stability analysis' reduced Hessian: ordering, fill, numeric
+    /// factorizations so far.
+    pub fn linear_solver(&self) -> (LinearSolverStats, LinearSolverStats) {
+        (self.factor.stats(), self.stability.linear_solver())
     }
 
     /// The residual history of the last solve (also after a failure).
@@ -975,6 +989,8 @@ impl<'a> NewtonSolver<'a> {
         let mut shift_memory = 0.0;
         let mut rho: f64 = 0.0;
         let mut escapes = 0;
+        // (hessian_negative, reduced_negative) of the last unshifted factorization.
+        let mut last_counts: Option<(usize, usize)> = None;
         for iteration in 0..=self.settings.max_iterations {
             let t = Instant::now();
             self.coefficients_for(state.tension, state.pressure);
@@ -995,6 +1011,36 @@ impl<'a> NewtonSolver<'a> {
                 return Err(SolveError::DegenerateStart);
             }
             self.stabilized_hessian(&stab_now);
+            // The round-off floor (module doc): three iterates in the band that full
+            // steps no longer halve are as converged as this arithmetic allows.
+            let band = FLOOR_BAND * self.settings.tolerance;
+            let recent = &history[history.len().saturating_sub(2)..];
+            let stagnant = record.residual < band
+                && recent.len() == 2
+                && recent
+                    .iter()
+                    .all(|h| h.residual < band && h.step_length == 1.0)
+                && record.residual > 0.5 * recent[0].residual.min(recent[1].residual);
+            let converged = record.residual < self.settings.tolerance || stagnant;
+            // A converged state takes no step, so it is not factored again: its
+            // stabilized counts are those of the last factored iterate of this solve,
+            // one (quadratically convergent) step before. It is factored when nothing
+            // was yet, or when a saddle escape may start from it.
+            let may_escape = minimize && escapes < self.settings.max_escapes;
+            if let (true, false, Some((hessian_negative, reduced_negative))) =
+                (converged, may_escape, last_counts)
+            {
+                record.hessian_negative = hessian_negative;
+                record.reduced_negative = reduced_negative;
+                history.push(record);
+                return Ok(self.converged_equilibrium(
+                    state,
+                    record,
+                    &stab_now,
+                    reduced_negative,
+                    escapes,
+                ));
+            }
             // The unshifted factorization first: its inertia is the state's stability.
             let mut factored = match self.factor_shifted(&stab_now, 0.0, n, timings) {
                 Ok(f) => Some(f),
@@ -1004,6 +1050,7 @@ impl<'a> NewtonSolver<'a> {
             if let Some(f) = factored {
                 record.hessian_negative = f.inertia.negative;
                 record.reduced_negative = f.reduced_negative;
+                last_counts = Some((f.inertia.negative, f.reduced_negative));
             }
             // Near a saddle (small residual, indefinite reduced Hessian) the shifted
             // steps only converge linearly to it when the gradient has no component
@@ -1029,17 +1076,7 @@ impl<'a> NewtonSolver<'a> {
                     continue;
                 }
             }
-            // The round-off floor (module doc): three iterates in the band that full
-            // steps no longer halve are as converged as this arithmetic allows.
-            let band = FLOOR_BAND * self.settings.tolerance;
-            let recent = &history[history.len().saturating_sub(2)..];
-            let stagnant = record.residual < band
-                && recent.len() == 2
-                && recent
-                    .iter()
-                    .all(|h| h.residual < band && h.step_length == 1.0)
-                && record.residual > 0.5 * recent[0].residual.min(recent[1].residual);
-            if record.residual < self.settings.tolerance || stagnant {
+            if converged {
                 let Some(f) = factored else {
                     let source = FactorError::ZeroPivot { index: 0 };
                     return Err(SolveError::Factor { iteration, source });

@@ -45,8 +45,9 @@
 //!
 //! H_T keeps the vertex-block structure of the control-point Hessian with 1 or 3
 //! rows per vertex: its own upper-CSC pattern, analysed once per mesh and solid
-//! domain by [`SymmetricFactor::with_pattern`] (AMD), filled per state from the
-//! assembled ∇²L by a fixed block scatter.
+//! domain by [`SymmetricFactor::with_ordering`] (nested dissection on the vertices,
+//! AMD on small nets), filled per state from the assembled ∇²L by a fixed block
+//! scatter.
 //!
 //! # Rigid motions: deflated as constraints
 //! At an equilibrium the normal parts of the six rigid motions are near-zero modes
@@ -150,8 +151,9 @@ use crate::assembly::Assembly;
 use crate::energy::Order;
 use crate::model::Vesicle;
 use crate::random::SplitMix;
-use crate::solve::linear::{symmetric_product, FactorError, SymmetricFactor};
+use crate::solve::linear::{symmetric_product, FactorError, LinearSolverStats, SymmetricFactor};
 use crate::solve::newton::{limit_normals, lumped_areas, State};
+use crate::solve::ordering::Ordering;
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 use std::time::Instant;
 
@@ -307,7 +309,8 @@ struct Shifted {
 }
 
 /// Stability analysis of one vesicle: the reduced pattern's symbolic analysis and
-/// the buffers, reused for every state.
+/// the buffers, reused for every state (a clone shares the symbolic analysis).
+#[derive(Clone)]
 pub struct Stability<'a> {
     vesicle: &'a Vesicle,
     pub settings: StabilitySettings,
@@ -319,6 +322,9 @@ pub struct Stability<'a> {
     /// Value position of each reduced diagonal entry.
     diagonal: Vec<usize>,
     factorizations: usize,
+    /// The last [`Self::count_negative`]: its state, ε and count (a solve asks
+    /// twice for its final state).
+    last_count: Option<(State, f64, usize)>,
 }
 
 impl<'a> Stability<'a> {
@@ -333,8 +339,13 @@ impl<'a> Stability<'a> {
     ) -> Result<Self, FactorError> {
         let space = ReducedSpace::new(vesicle);
         let n = space.dim();
-        let factor =
-            SymmetricFactor::with_pattern(n, space.col_ptr().to_vec(), space.row_idx().to_vec())?;
+        let factor = SymmetricFactor::with_ordering(
+            n,
+            space.col_ptr().to_vec(),
+            space.row_idx().to_vec(),
+            space.vertex_offsets(),
+            Ordering::Automatic,
+        )?;
         let diagonal = (0..n).map(|j| space.col_ptr()[j + 1] - 1).collect();
         Ok(Stability {
             vesicle,
@@ -346,11 +357,17 @@ impl<'a> Stability<'a> {
             diagonal,
             space,
             factorizations: 0,
+            last_count: None,
         })
     }
 
     pub fn space(&self) -> &ReducedSpace {
         &self.space
+    }
+
+    /// Ordering, fill and numeric factorizations of the reduced Hessian so far.
+    pub fn linear_solver(&self) -> LinearSolverStats {
+        self.factor.stats()
     }
 
     /// The reduced problem at `state` (an equilibrium: the Hessian is that of the
@@ -607,9 +624,17 @@ impl<'a> Stability<'a> {
 
     /// n_neg: the number of eigenvalues below −ε (module doc), by one inertia count.
     pub fn count_negative(&mut self, state: &State) -> Result<usize, StabilityError> {
+        let tolerance = self.settings.zero_tolerance;
+        if let Some((s, t, count)) = &self.last_count {
+            if s == state && *t == tolerance {
+                return Ok(*count);
+            }
+        }
         let problem = self.reduced_problem(state)?;
         let eps = self.zero(&problem);
-        Ok(self.factor_near(&problem, -eps)?.below)
+        let count = self.factor_near(&problem, -eps)?.below;
+        self.last_count = Some((state.clone(), tolerance, count));
+        Ok(count)
     }
 
     /// The number of eigenvalues below `shift` (reduced units).

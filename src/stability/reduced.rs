@@ -87,6 +87,12 @@ impl ReducedSpace {
         &self.col_ptr
     }
 
+    /// First reduced coordinate of each vertex, then the dimension: the groups of
+    /// coordinates a fill-reducing ordering keeps together.
+    pub fn vertex_offsets(&self) -> &[usize] {
+        &self.offset
+    }
+
     pub fn row_idx(&self) -> &[usize] {
         &self.row_idx
     }
