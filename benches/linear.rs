@@ -21,7 +21,9 @@
 //!    solve, the error of Ē, γ̄ and P̄ against the axisymmetric reference, and the
 //!    process's peak resident memory so far.
 //!
-//! `VESICLE_BENCH_REPS` (default 5) sets the repetitions of the timed kernels.
+//! `VESICLE_BENCH_REPS` (default 5) sets the repetitions of the timed kernels;
+//! `VESICLE_BENCH_THREADS=` (empty) skips the numeric factorizations and prints the
+//! orderings' fill and symbolic analysis alone (deterministic, cheap on a busy machine).
 
 use std::time::Instant;
 use vesicle::energy::Order;
@@ -135,13 +137,15 @@ fn reduced_matrix(v: &Vesicle) -> Matrix {
 
 /// nnz(L), symbolic seconds, and per thread count the median numeric factorization
 /// and solve.
+type Timed = (usize, f64, Vec<(usize, f64, f64)>);
+
 fn time_factor(
     m: &Matrix,
     ordering: Ordering,
     scalar: bool,
     threads: &[usize],
     reps: usize,
-) -> (usize, f64, Vec<(usize, f64, f64)>) {
+) -> Timed {
     let n = m.n();
     let groups = if scalar {
         ordering::uniform_groups(n, 1)
@@ -151,6 +155,18 @@ fn time_factor(
     let mut out = Vec::new();
     let mut nnz = 0;
     let mut symbolic = f64::NAN;
+    if threads.is_empty() {
+        let start = Instant::now();
+        let f = SymmetricFactor::with_ordering(
+            n,
+            m.col_ptr.clone(),
+            m.row_idx.clone(),
+            &groups,
+            ordering,
+        )
+        .expect("symbolic analysis");
+        return (f.factor_nnz(), start.elapsed().as_secs_f64(), out);
+    }
     for &t in threads {
         let (s, f, x) = pool(t).install(|| {
             let start = Instant::now();
@@ -243,6 +259,13 @@ fn factor_tables(levels: &[usize], scalar_levels: &[usize], threads: &[usize], r
         }
         for (name, ordering, scalar) in cases {
             let (nnz, symbolic, rows) = time_factor(&m, ordering, scalar, threads, reps);
+            if rows.is_empty() {
+                println!(
+                    "| {level} | {} | {} | {name} | {nnz} | {symbolic:.3} | — | — | — | — |",
+                    v.n_vertices(),
+                    m.n()
+                );
+            }
             for (k, (t, f, s)) in rows.into_iter().enumerate() {
                 println!(
                     "| {level} | {} | {} | {name} | {nnz} | {symbolic:.3} | {t} | {:.4} | {f:.4} | {s:.5} |",
@@ -280,6 +303,12 @@ fn factor_tables(levels: &[usize], scalar_levels: &[usize], threads: &[usize], r
                 ("nested dissection", Ordering::NestedDissection),
             ] {
                 let (nnz, symbolic, rows) = time_factor(&m, ordering, false, threads, reps);
+                if rows.is_empty() {
+                    println!(
+                        "| {level} | {name} | {} | {oname} | {nnz} | {symbolic:.3} | — | — | — |",
+                        m.n()
+                    );
+                }
                 for (t, f, s) in rows {
                     println!("| {level} | {name} | {} | {oname} | {nnz} | {symbolic:.3} | {t} | {f:.4} | {s:.5} |", m.n());
                 }

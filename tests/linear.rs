@@ -191,9 +191,9 @@ fn factorization_and_solves_are_bitwise_identical_for_one_and_two_threads() {
     );
 }
 
-#[test]
-fn a_solve_reports_its_linear_algebra() {
-    let s = json(&[
+/// `vesicle solve --json` on the level-3 prolate (AMD: 1,926 unknowns).
+fn solve_summary(extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
         "solve",
         "--mesh",
         "meshes/icosphere-3.off",
@@ -202,19 +202,39 @@ fn a_solve_reports_its_linear_algebra() {
         "--vbar",
         "0.9",
         "--json",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    json(&args)
+}
+
+#[test]
+fn a_solve_reports_its_linear_algebra() {
+    // Stationary: plain Newton, one factorization per step; a converged iterate is
+    // not factored again, except when an anchored level converges at its first
+    // iterate (nothing factored yet there).
+    let s = solve_summary(&["--stationary"]);
     let ls = &s["linear_solver"];
     assert_eq!(ls["ordering"], "amd", "{ls}");
     let iterations = s["iterations"].as_u64().unwrap();
     let levels = s["anchor_levels"].as_u64().unwrap();
     let factorizations = ls["factorizations"].as_u64().unwrap();
-    // One factorization per Newton step, plus the converged check of each anchored
-    // level (module doc of vesicle::solve::newton), plus inertia-control retries;
-    // this state needs none of those beyond one per step and level.
+    assert!(iterations > 0);
     assert!(factorizations >= iterations, "{ls}");
     assert!(factorizations <= iterations + levels, "{ls}");
+    let per = ls["factorizations_per_iteration"].as_f64().unwrap();
+    assert!((per - factorizations as f64 / iterations as f64).abs() < 1e-12);
     assert!(ls["factor_nnz"].as_u64().unwrap() > 0);
     assert!(ls["symbolic_s"].as_f64().unwrap() >= 0.0);
     // The stability analysis: one count of the final state.
     assert_eq!(ls["stability"]["factorizations"], 1, "{ls}");
+    assert!(ls["stability"]["factor_nnz"].as_u64().unwrap() > 0);
+
+    // Minimizing: the physical-escape check and the reported n_neg count the same
+    // final state once.
+    let s = solve_summary(&[]);
+    let ls = &s["linear_solver"];
+    assert_eq!(s["n_neg"], 0);
+    assert_eq!(s["physical_escapes"], 0);
+    assert_eq!(ls["stability"]["factorizations"], 1, "{ls}");
+    assert!(ls["factorizations"].as_u64().unwrap() >= s["iterations"].as_u64().unwrap());
 }
