@@ -124,10 +124,13 @@ fn inertia_is_the_dense_eigenvalue_count_for_every_ordering() {
     }
     assert!(checked >= 4, "only {checked} separated shifts");
     assert!(eigenvalues[0] < 0.0, "the test matrix should be indefinite");
-    // And the solves agree with the dense solution.
+    // And the solves are accurate where unpivoted LDLᵀ is backward stable: the
+    // matrix shifted below its spectrum (condition number about 100; in the middle
+    // of the spectrum the counts above stay exact, but the solve is as ill-conditioned
+    // as the shift is close to an eigenvalue).
     let b: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
     let mut shifted = h.clone();
-    let sigma = 0.5 * (eigenvalues[n / 2 - 1] + eigenvalues[n / 2]);
+    let sigma = eigenvalues[0] - 0.01 * (eigenvalues[n - 1] - eigenvalues[0]);
     for &d in &diagonal {
         shifted[d] -= sigma;
     }
