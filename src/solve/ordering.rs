@@ -182,12 +182,13 @@ impl QuotientGraph {
             return Ok((0..ng).collect());
         }
         let mut nvtxs = i32::try_from(ng).map_err(|_| OrderingError::TooLarge(ng))?;
-        let mut options = [0 as metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize];
+        let mut options: [metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize] =
+            [0; metis_sys::METIS_NOPTIONS as usize];
         let mut xadj = self.offsets.clone();
         let mut adjncy = self.adjacency.clone();
         let mut vwgt = self.weights.clone();
-        let mut perm = vec![0 as metis_sys::idx_t; ng];
-        let mut iperm = vec![0 as metis_sys::idx_t; ng];
+        let mut perm: Vec<metis_sys::idx_t> = vec![0; ng];
+        let mut iperm: Vec<metis_sys::idx_t> = vec![0; ng];
         // SAFETY: every array has the length METIS reads (nvtxs + 1 offsets, the
         // adjacency they index, nvtxs weights and outputs, METIS_NOPTIONS options),
         // all indices are in range by construction, and METIS keeps no pointer.
@@ -254,9 +255,6 @@ pub fn uniform_groups(n: usize, size: usize) -> Vec<usize> {
     let size = size.max(1);
     let mut g: Vec<usize> = (0..n).step_by(size).collect();
     g.push(n);
-    if n == 0 {
-        g = vec![0];
-    }
     g
 }
 
