@@ -11,6 +11,7 @@
 //! the whole scatter map. Built once per mesh; no hashing or sorting per step.
 
 use crate::numerics::linear::{FactorError, SymmetricFactor};
+use crate::numerics::ordering::{self, Ordering};
 use crate::subdivision::LoopSurface;
 
 /// Upper-triangular CSC pattern of the control-point Hessian.
@@ -26,9 +27,16 @@ pub struct HessianPattern {
 
 impl HessianPattern {
     /// The symbolic LDLᵀ analysis of this pattern, ready for numeric factorizations
-    /// of any values on it.
+    /// of any values on it: the automatic fill-reducing ordering on the vertex graph
+    /// (the three coordinates of a control point are one node).
     pub fn symmetric_factor(&self) -> Result<SymmetricFactor, FactorError> {
-        SymmetricFactor::with_pattern(self.n_dofs(), self.col_ptr.clone(), self.row_idx.clone())
+        SymmetricFactor::with_ordering(
+            self.n_dofs(),
+            self.col_ptr.clone(),
+            self.row_idx.clone(),
+            &ordering::uniform_groups(self.n_dofs(), 3),
+            Ordering::Automatic,
+        )
     }
 
     /// The pattern of all control-point couplings of `surface`'s elements.

@@ -59,6 +59,7 @@ use vesicle::solve::march::{
     march, Anchoring, Attempt, Control, Course, MarchError, Policy, Start as MarchStart,
 };
 use vesicle::solve::newton::{Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver};
+use vesicle::solve::LinearSolverStats;
 use vesicle::subdivision::refine::subdivide_points;
 
 /// Default aspect ratios (height over diameter) of the ellipsoidal starts.
@@ -581,6 +582,36 @@ struct Solved {
     write_s: f64,
 }
 
+/// The `linear_solver` object of a summary: the stabilized Hessian's factor
+/// (ordering, fill, symbolic analysis, the numeric factorizations counted in
+/// `work`) and the same for the stability analysis' reduced Hessian; per Newton
+/// iteration when `iterations` is given.
+pub(crate) fn linear_solver_json(
+    analysis: (LinearSolverStats, LinearSolverStats),
+    work: (LinearSolverStats, LinearSolverStats),
+    iterations: Option<usize>,
+) -> serde_json::Value {
+    let one = |a: LinearSolverStats, w: LinearSolverStats| {
+        serde_json::json!({
+            "ordering": a.ordering,
+            "factor_nnz": a.factor_nnz,
+            "factorizations": w.factorizations,
+            "symbolic_s": a.symbolic_s,
+            "factorization_s": w.factorization_s,
+        })
+    };
+    let mut value = one(analysis.0, work.0);
+    if let Some(n) = iterations {
+        value["factorizations_per_iteration"] = if n > 0 {
+            (work.0.factorizations as f64 / n as f64).into()
+        } else {
+            serde_json::Value::Null
+        };
+    }
+    value["stability"] = one(analysis.1, work.1);
+    value
+}
+
 pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandError> {
     // Cheap checks first, so that a typo fails before the mesh is read.
     let scene = args.scene.as_deref().map(Scene::read).transpose()?;
@@ -687,6 +718,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         targets: todo,
     };
     let policy = Policy::single(Attempt::new(Anchoring::Fresh, None));
+    let before_march = solver.linear_solver();
     let mut t = Instant::now();
     let marched = march(&mut solver, course, &policy, |reached| {
         let (vbar, eq) = (reached.vbar, &reached.eq);
@@ -746,8 +778,16 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     }
     let total_s = t_total.elapsed().as_secs_f64();
 
+    let analysis = solver.linear_solver();
+    // The numeric factorizations of this invocation's solves.
+    let work = (
+        analysis.0.since(before_march.0),
+        analysis.1.since(before_march.1),
+    );
     if let ([one], 1) = (solved.as_slice(), inputs.vbar.len()) {
-        return Ok(single_report(args, &origin, &settings, one, total_s)?);
+        return Ok(single_report(
+            args, &origin, &settings, one, (analysis, work), total_s,
+        )?);
     }
     let mut report = Report::new(format!(
         "sweep of {} over v̄ = {:?} from the {} start (energies reduced by 8πB_f)",
@@ -765,6 +805,11 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         .map(state_entry)
         .collect::<Result<Vec<Report>, Error>>()?;
     report.put("states", states)?;
+    let iterations = solved.iter().map(|one| one.scalars.iterations).sum();
+    report.put(
+        "linear_solver",
+        linear_solver_json(analysis, work, Some(iterations)),
+    )?;
     report.put("total_s", total_s)?;
     report.put("parameters", vesicle.parameters)?;
     report.put("settings", settings)?;
@@ -798,6 +843,7 @@ fn state_entry(s: &Solved) -> Result<Report, Error> {
     put_scalars(&mut entry, &s.scalars)?;
     entry.put("solve_s", s.solve_s)?;
     entry.put("write_s", s.write_s)?;
+    entry.put("factorizations", s.eq.timings.factorizations)?;
     Ok(entry)
 }
 
@@ -807,6 +853,10 @@ fn single_report(
     origin: &Origin,
     settings: &NewtonSettings,
     solved: &Solved,
+    (analysis, work): (
+        (LinearSolverStats, LinearSolverStats),
+        (LinearSolverStats, LinearSolverStats),
+    ),
     total_s: f64,
 ) -> Result<Report, Error> {
     let vesicle = &origin.vesicle;
@@ -859,6 +909,10 @@ fn single_report(
             // Includes building the vesicle and the solver, unlike the solver's own.
             "total_s": total_s,
         }),
+    )?;
+    report.put(
+        "linear_solver",
+        linear_solver_json(analysis, work, Some(solved.scalars.iterations)),
     )?;
     report.put("parameters", vesicle.parameters)?;
     report.put("settings", settings)?;

@@ -472,7 +472,7 @@ impl RunMesh {
 
 impl RunMesh {
     /// The control mesh as read, with its solid labels if it had them.
-    pub fn input_mesh(&self) -> crate::error::Result<TriMesh> {
+    pub fn input_mesh(&self) -> crate::io::Result<TriMesh> {
         let input = TriMesh::new(self.input_points.clone(), self.input_faces.clone())?;
         Ok(match &self.input_solid_labels {
             Some(labels) => input.with_solid_labels(labels.clone())?,

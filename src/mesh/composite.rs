@@ -48,7 +48,7 @@
 use super::quality::MeshQuality;
 use super::solid::cap_fraction_of;
 use super::{MeshError, SolidError, TriMesh};
-use crate::random::SplitMix;
+use crate::numerics::random::SplitMix;
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::collections::{HashMap, HashSet};

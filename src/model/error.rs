@@ -17,6 +17,11 @@ pub enum ModelError {
         value: String,
         allowed: &'static str,
     },
+    #[error("{field} is required: give {how}")]
+    Missing {
+        field: &'static str,
+        how: &'static str,
+    },
     #[error(transparent)]
     Mesh(#[from] MeshError),
     #[error(transparent)]

@@ -8,7 +8,7 @@
 //! control vertices and the midpoints of its edges.
 
 use super::{SurfaceSampler, Vesicle};
-use crate::error::Result;
+use super::error::Result;
 
 /// Deviations of a composite's reference from the round disc (lengths in units of the
 /// unit sphere the net was built on).

@@ -272,7 +272,7 @@ impl Vesicle {
                 )
             }
             None if sphere.solid_labels().is_some() => {
-                return Err(Error::Missing {
+                return Err(ModelError::Missing {
                     field: "solid_fraction",
                     how: "--solid-fraction PHI (or solid_fraction in the scene's [parameters]): the mesh is a composite net with a labelled solid",
                 })

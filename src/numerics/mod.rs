@@ -1,6 +1,7 @@
 //! Domain-free numerics: nothing here knows of vesicles, meshes or energies.
 //!
 //! - [`random`]: a seeded random source for reproducible checks and start vectors;
+//! - [`ordering`]: fill-reducing orderings (nested dissection by METIS, AMD);
 //! - [`linear`]: sparse symmetric LDLᵀ factorization with inertia (faer);
 //! - [`lanczos`]: thick-restart Lanczos for the extreme eigenvalues of an operator
 //!   self-adjoint in a diagonal inner product;
@@ -12,5 +13,6 @@
 pub mod continuation;
 pub mod lanczos;
 pub mod linear;
+pub mod ordering;
 pub mod random;
 pub mod roots;

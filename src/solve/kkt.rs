@@ -160,6 +160,11 @@ impl<'a> KktSystem<'a> {
         self.vesicle
     }
 
+    /// The factor's ordering, fill and numeric factorizations so far.
+    pub fn linear_solver(&self) -> crate::numerics::linear::LinearSolverStats {
+        self.factor.stats()
+    }
+
     /// 3 × vertices, the order of K.
     fn dimension(&self) -> usize {
         3 * self.vesicle.n_vertices()
@@ -379,6 +384,7 @@ impl<'a> KktSystem<'a> {
             self.factor.factor(&self.shifted)
         };
         timings.factorization_s += t.elapsed().as_secs_f64();
+        timings.factorizations += 1;
         let inertia = inertia?;
         let t = Instant::now();
         let i = self.vesicle.index;

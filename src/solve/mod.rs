@@ -25,3 +25,5 @@ pub use newton::{
     FLOOR_BAND,
 };
 pub use stabilization::{Anchor, Stabilization};
+pub use crate::numerics::linear::{FactorError, Inertia, LinearSolverStats, SymmetricFactor};
+pub use crate::numerics::ordering::Ordering;

@@ -73,7 +73,9 @@
 //! iterate. The `n_neg` of a returned equilibrium is the physical count of
 //! [`crate::stability`] (normal displacements of the fluid, rigid motions deflated);
 //! the count of the stabilized K, which includes the fluid's tangential near-zero
-//! modes, stays available as `stabilized_n_neg`.
+//! modes, stays available as `stabilized_n_neg` (that of the last factored iterate:
+//! a converged iterate takes no step and is not factored again, unless a saddle
+//! escape of step 3 may start there).
 //!
 //! Large changes of the targets are driven by [`NewtonSolver::solve_to`]
 //! ([`super::drive`]). Measurements of these choices (iteration counts, failures of
@@ -83,7 +85,7 @@ use super::kkt::{Factored, KktSystem};
 pub use super::stabilization::Anchor;
 use super::stabilization::Stabilization;
 use crate::model::{Energies, State, Targets, Vesicle};
-use crate::numerics::linear::FactorError;
+use crate::numerics::linear::{FactorError, LinearSolverStats};
 use crate::stability::{Stability, StabilityError};
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -185,6 +187,8 @@ pub struct Iteration {
 pub struct Timings {
     pub assembly_s: f64,
     pub factorization_s: f64,
+    /// Numeric factorizations of the stabilized Hessian.
+    pub factorizations: usize,
     pub solve_s: f64,
     pub total_s: f64,
 }
@@ -298,6 +302,12 @@ pub struct NewtonSolver<'a> {
 }
 
 impl<'a> NewtonSolver<'a> {
+    /// The physical stability analysis of this solver's vesicle, shared (a clone is a
+    /// new workspace on the same symbolic analysis).
+    pub fn stability(&self) -> &Stability<'a> {
+        &self.stability
+    }
+
     pub fn new(vesicle: &'a Vesicle, settings: NewtonSettings) -> Result<Self, FactorError> {
         Ok(NewtonSolver {
             vesicle,
@@ -318,10 +328,17 @@ impl<'a> NewtonSolver<'a> {
         &mut self.kkt
     }
 
-    /// The physical stability analysis of this solver's vesicle (shared: one
-    /// symbolic analysis per mesh).
-    pub fn stability(&mut self) -> &mut Stability<'a> {
+    /// The physical stability analysis of this solver's vesicle (one symbolic
+    /// analysis per mesh).
+    pub fn stability_mut(&mut self) -> &mut Stability<'a> {
         &mut self.stability
+    }
+
+    /// The factor of the stabilized Hessian K (Newton, the continuation corrector)
+    /// and that of the stability analysis' reduced Hessian: ordering, fill, numeric
+    /// factorizations so far.
+    pub fn linear_solver(&self) -> (LinearSolverStats, LinearSolverStats) {
+        (self.kkt.linear_solver(), self.stability.linear_solver())
     }
 
     /// The residual history of the last solve (also after a failure).
@@ -522,6 +539,8 @@ impl<'a> NewtonSolver<'a> {
         let mut shift_memory = 0.0;
         let mut rho: f64 = 0.0;
         let mut escapes = 0;
+        // (hessian_negative, reduced_negative) of the last unshifted factorization.
+        let mut last_counts: Option<(usize, usize)> = None;
         for iteration in 0..=self.settings.max_iterations {
             if !self.kkt.assemble(&state, timings) {
                 return Err(SolveError::DegenerateStart);
@@ -536,6 +555,36 @@ impl<'a> NewtonSolver<'a> {
             if !record.residual.is_finite() {
                 return Err(SolveError::DegenerateStart);
             }
+            // The round-off floor (module doc): three iterates in the band that full
+            // steps no longer halve are as converged as this arithmetic allows.
+            let band = FLOOR_BAND * self.settings.tolerance;
+            let recent = &history[history.len().saturating_sub(2)..];
+            let stagnant = record.residual < band
+                && recent.len() == 2
+                && recent
+                    .iter()
+                    .all(|h| h.residual < band && h.step_length == 1.0)
+                && record.residual > 0.5 * recent[0].residual.min(recent[1].residual);
+            let converged = record.residual < self.settings.tolerance || stagnant;
+            // A converged state takes no step, so it is not factored again: its
+            // stabilized counts are those of the last factored iterate of this solve,
+            // one (quadratically convergent) step before. It is factored when nothing
+            // was yet, or when a saddle escape may start from it.
+            let may_escape = minimize && escapes < self.settings.max_escapes;
+            if let (true, false, Some((hessian_negative, reduced_negative))) =
+                (converged, may_escape, last_counts)
+            {
+                record.hessian_negative = hessian_negative;
+                record.reduced_negative = reduced_negative;
+                history.push(record);
+                return Ok(self.converged_equilibrium(
+                    state,
+                    record,
+                    &stab_now,
+                    reduced_negative,
+                    escapes,
+                ));
+            }
             // The unshifted factorization first: its inertia is the state's stability.
             let mut factored = match self.kkt.factor(&stab_now, 0.0, timings) {
                 Ok(f) => Some(f),
@@ -545,6 +594,7 @@ impl<'a> NewtonSolver<'a> {
             if let Some(f) = factored {
                 record.hessian_negative = f.inertia.negative;
                 record.reduced_negative = f.reduced_negative;
+                last_counts = Some((f.inertia.negative, f.reduced_negative));
             }
             // Near a saddle (small residual, indefinite reduced Hessian) the shifted
             // steps only converge linearly to it when the gradient has no component
@@ -570,17 +620,7 @@ impl<'a> NewtonSolver<'a> {
                     continue;
                 }
             }
-            // The round-off floor (module doc): three iterates in the band that full
-            // steps no longer halve are as converged as this arithmetic allows.
-            let band = FLOOR_BAND * self.settings.tolerance;
-            let recent = &history[history.len().saturating_sub(2)..];
-            let stagnant = record.residual < band
-                && recent.len() == 2
-                && recent
-                    .iter()
-                    .all(|h| h.residual < band && h.step_length == 1.0)
-                && record.residual > 0.5 * recent[0].residual.min(recent[1].residual);
-            if record.residual < self.settings.tolerance || stagnant {
+            if converged {
                 let Some(f) = factored else {
                     let source = FactorError::ZeroPivot { index: 0 };
                     return Err(SolveError::Factor { iteration, source });

@@ -281,7 +281,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
 
     fn stability(&mut self, u: &[f64], _vbar: f64, k: usize) -> Result<Option<Spectrum>> {
         let state = State::from_unknowns(u);
-        let stability = self.solver.stability();
+        let stability = self.solver.stability_mut();
         let stability_error = SolveError::Stability;
         if k == 0 {
             let n_neg = stability.count_negative(&state).map_err(stability_error)?;
