@@ -84,6 +84,8 @@ pub enum Error {
     NeedsSolid { flag: &'static str },
     #[error("scene file {path}: {message}")]
     Scene { path: String, message: String },
+    #[error("campaign {path}: {message}")]
+    Campaign { path: String, message: String },
     #[error("cannot encode the JSON summary: {0}")]
     Json(#[from] serde_json::Error),
     #[error("{path}: {source}")]

@@ -23,6 +23,7 @@
 
 pub mod analysis;
 pub mod assembly;
+pub mod campaign;
 pub mod continuation;
 pub mod energy;
 pub mod error;

@@ -1,4 +1,4 @@
-//! `vesicle analyze RUN.h5 [--state K] [--store]`: the shape features and the shape
+//! `vesicle analyze RUN.h5 [--state K | --all] [--store]`: the shape features and the shape
 //! class of a stored state's solid domain ([`vesicle::analysis`]).
 //!
 //! The vesicle is rebuilt from the run's recipe ([`RunFile::vesicle`], checked bit for
@@ -19,10 +19,11 @@
 
 use super::{stored_state, Report};
 use clap::Args;
+use std::io::Write as _;
 use std::path::PathBuf;
 use vesicle::analysis::{analyze, Analysis, AnalysisError};
 use vesicle::error::Result;
-use vesicle::io::run_file::{annotate, Annotation, Array, Scalar};
+use vesicle::io::run_file::{annotate, Annotation, Array, RunFile, Scalar};
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
@@ -30,8 +31,12 @@ pub struct AnalyzeArgs {
     #[arg(value_name = "RUN.h5")]
     run: PathBuf,
     /// The state to analyse (default: the last one).
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", conflicts_with = "all")]
     state: Option<usize>,
+    /// Analyse every state of the run (with --store: store every one); the report
+    /// lists each state's class.
+    #[arg(long)]
+    all: bool,
     /// Store the features in the run file as /analysis/NNNNNN (the run must be
     /// complete; the file is replaced atomically).
     #[arg(long)]
@@ -54,6 +59,9 @@ pub fn analysis_group(k: usize) -> String {
 }
 
 pub fn run(args: &AnalyzeArgs, json: bool) -> Result<Report> {
+    if args.all {
+        return run_all(args);
+    }
     let (run, stored) = stored_state(&args.run, args.state)?;
     if run.parameters().solid_fraction.is_none() {
         return Err(AnalysisError::NoSolidInRun {
@@ -129,6 +137,69 @@ pub fn run(args: &AnalyzeArgs, json: bool) -> Result<Report> {
         report.put("crumple_ring_k_w2", &a.crumples.ring_k)?;
         report.put("deformed_frame", a.frame)?;
     }
+    Ok(report)
+}
+
+/// `--all`: every state's class (and, with `--store`, its stored features), one
+/// progress line per state on stderr.
+fn run_all(args: &AnalyzeArgs) -> Result<Report> {
+    let run = RunFile::open(&args.run)?;
+    if run.parameters().solid_fraction.is_none() {
+        return Err(AnalysisError::NoSolidInRun {
+            path: run.path().to_string(),
+        }
+        .into());
+    }
+    let vesicle = run.vesicle()?;
+    let path = run.path().to_string();
+    let mut analyses = Vec::new();
+    for k in 0..run.n_states() {
+        let stored = run.state(k)?;
+        let a = analyze(&vesicle, &stored.state.x)?;
+        let c = &a.classification;
+        let _ = writeln!(
+            std::io::stderr(),
+            "state {k}: v̄ = {}: {} (margin {:.3})",
+            stored.scalars.vbar,
+            c.class.name(),
+            c.margin
+        );
+        analyses.push((k, stored.scalars.vbar, a));
+    }
+    drop(run);
+    if args.store {
+        for (k, _, a) in &analyses {
+            annotate(&args.run, &analysis_group(*k), &annotation(a))?;
+        }
+    }
+    #[derive(serde::Serialize)]
+    struct Row {
+        state: usize,
+        vbar: f64,
+        class: &'static str,
+        margin: f64,
+    }
+    let rows: Vec<Row> = analyses
+        .iter()
+        .map(|(k, vbar, a)| Row {
+            state: *k,
+            vbar: *vbar,
+            class: a.classification.class.name(),
+            margin: a.classification.margin,
+        })
+        .collect();
+    let mut report = Report::new(format!(
+        "shape analysis of the {} states of {path}{}",
+        rows.len(),
+        if args.store {
+            " (stored as /analysis/NNNNNN)"
+        } else {
+            ""
+        }
+    ));
+    report.put("run", &path)?;
+    report.put("states", &rows)?;
+    report.put("stored", args.store)?;
     Ok(report)
 }
 

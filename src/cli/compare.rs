@@ -29,7 +29,7 @@ use super::{shown, Report};
 use clap::Args;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use vesicle::continuation::crossing::{compare, Branch, BranchState, Comparison, Which};
+use vesicle::continuation::crossing::{compare, Branch, Comparison, Which};
 use vesicle::error::{Error, Result};
 use vesicle::io::run_file::RunFile;
 
@@ -61,34 +61,7 @@ struct RunSummary {
 }
 
 /// The branch of a run file: its `/branch` rows in state order.
-pub(super) fn branch_of(run: &RunFile) -> Result<Branch> {
-    let column = |name: &str| run.column(name);
-    let (vbar, energy, pressure, tension, n_neg, stable) = (
-        column("vbar")?,
-        column("energy")?,
-        column("pressure")?,
-        column("tension")?,
-        column("n_neg")?,
-        column("stable")?,
-    );
-    let states = (0..run.n_states())
-        .filter_map(|index| {
-            Some(BranchState {
-                index,
-                vbar: vbar.at_state(index)?,
-                energy: energy.at_state(index)?,
-                pressure: pressure.at_state(index)?,
-                tension: tension.at_state(index)?,
-                n_neg: n_neg.at_state(index)? as usize,
-                stable: stable.at_state(index)? != 0.0,
-            })
-        })
-        .collect();
-    Ok(Branch {
-        name: run.path().to_string(),
-        states,
-    })
-}
+pub(super) use vesicle::campaign::collect::branch_of;
 
 /// Refuses two runs of different vesicles (module doc), naming the first field that
 /// differs.

@@ -11,10 +11,12 @@
 //! their defaults are read from [`Parameters::default`], the single source of them.
 
 mod analyze;
+mod campaign;
 mod compare;
 mod energy;
 mod geometry;
 mod mesh;
+mod phase;
 mod plot;
 mod render;
 mod report;
@@ -84,6 +86,10 @@ enum Command {
     /// Shape features and class (roll, edge-fold, polygonal-fold, crumple, wrinkle,
     /// cap) of a stored state's solid domain.
     Analyze(analyze::AnalyzeArgs),
+    /// Parameter studies: plan a campaign file into jobs, run them here or on Slurm,
+    /// follow them, collect every state into one table.
+    #[command(subcommand)]
+    Campaign(campaign::CampaignCommand),
 }
 
 /// Why a subcommand failed: a user error of the library, or an equilibrium solve that
@@ -136,6 +142,7 @@ pub fn run() -> ExitCode {
         Command::Stability(args) => stability::run(args).map_err(Into::into),
         Command::Compare(args) => compare::run(args).map_err(Into::into),
         Command::Analyze(args) => analyze::run(args, cli.json).map_err(Into::into),
+        Command::Campaign(command) => campaign::run(command).map_err(Into::into),
     };
     match report.and_then(|r| Ok(r.print(cli.json)?)) {
         Ok(()) => ExitCode::SUCCESS,

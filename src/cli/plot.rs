@@ -101,7 +101,11 @@ impl From<Abscissa> for Quantity {
 }
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct PlotArgs {
+    /// `vesicle plot phase TABLE ...`: the phase diagram of a campaign table.
+    #[command(subcommand)]
+    phase: Option<PlotCommand>,
     /// Run files (written by `vesicle solve -o RUN.h5`); one series each.
     #[arg(value_name = "RUN.h5", required = true)]
     runs: Vec<PathBuf>,
@@ -209,7 +213,18 @@ fn relative_points(points: Vec<BranchPoint>, reference: &Branch) -> Result<Vec<B
     Ok(relative)
 }
 
+/// Plots of other inputs than run files.
+#[derive(clap::Subcommand, Debug)]
+pub enum PlotCommand {
+    /// Phase diagram (PNG) of a `vesicle campaign collect` table: the lowest-energy
+    /// stable class at each point, transitions as lines.
+    Phase(super::phase::PhaseArgs),
+}
+
 pub fn run(args: &PlotArgs) -> Result<Report> {
+    if let Some(PlotCommand::Phase(phase)) = &args.phase {
+        return super::phase::run(phase);
+    }
     check_overwrite(&args.out, args.force, &args.runs)?;
     let (x, y) = (Quantity::from(args.x), args.y);
     let reference = match &args.relative_to {

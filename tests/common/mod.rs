@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
+pub mod campaign;
 pub mod cli;
 pub mod dense;
 pub mod reference;

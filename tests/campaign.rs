@@ -1,0 +1,259 @@
+//! Tests of `vesicle campaign` run here (no Slurm): planning is idempotent and refuses
+//! changed recipes, bad campaign files fail naming key and line with nothing written,
+//! a local run with two processes survives a kill -9 and completes on a rerun, and the
+//! collected table draws as a phase diagram.
+
+mod common;
+
+use common::campaign::{collect, count, ok, plan, scratch_dir, states, status, write_campaign};
+use common::cli::{arg, fails_with, stderr, vesicle};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+#[test]
+fn planning_twice_gives_the_same_jobs_and_a_changed_recipe_is_refused() {
+    let folder = scratch_dir("campaign-plan");
+    let file = write_campaign(&folder, "[0.05, 0.1]", "0.9");
+    let dir = folder.join("run");
+    plan(&file, &dir);
+    let index = std::fs::read_to_string(dir.join("campaign.json")).unwrap();
+    let jobs: serde_json::Value = serde_json::from_str(&index).unwrap();
+    assert_eq!(jobs["jobs"].as_array().unwrap().len(), 6);
+    assert!(dir.join("jobs/phi0.15_tbar0.05/deflate/job.json").exists());
+    // Again: the same index, no job added.
+    let out = ok(&["campaign", "plan", arg(&file), "-o", arg(&dir), "--json"]);
+    let summary: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    assert_eq!(summary["added"].as_array().unwrap().len(), 0);
+    assert_eq!(summary["unchanged"], 6);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("campaign.json")).unwrap(),
+        index
+    );
+
+    // A new grid value adds only its three jobs.
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, text.replace("[0.05, 0.1]", "[0.05, 0.1, 0.2]")).unwrap();
+    let out = ok(&["campaign", "plan", arg(&file), "-o", arg(&dir), "--json"]);
+    let summary: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    assert_eq!(summary["added"].as_array().unwrap().len(), 3, "{summary}");
+    assert!(summary["added"][0]
+        .as_str()
+        .unwrap()
+        .starts_with("phi0.15_tbar0.2/"));
+    let index = std::fs::read_to_string(dir.join("campaign.json")).unwrap();
+
+    // A changed recipe (the trace's end) is refused, and nothing is written.
+    std::fs::write(&file, text.replace("\"0.9\"", "\"0.85\"")).unwrap();
+    fails_with(
+        &["campaign", "plan", arg(&file), "-o", arg(&dir)],
+        &[
+            "recipe of job phi0.15_tbar0.05/deflate changed",
+            "new directory",
+        ],
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("campaign.json")).unwrap(),
+        index
+    );
+}
+
+#[test]
+fn bad_campaign_files_fail_naming_key_and_line_with_nothing_written() {
+    let folder = scratch_dir("campaign-bad");
+    let file = write_campaign(&folder, "[0.05]", "0.9");
+    let good = std::fs::read_to_string(&file).unwrap();
+    let cases: [(&str, &str, &[&str]); 4] = [
+        ("tbar = [0.05]", "tbra = [0.05]", &["tbra", "line 6"]),
+        (
+            "tbar = [0.05]",
+            "tbar = []",
+            &["grid.tbar", "line 6", "empty"],
+        ),
+        (
+            "solid_fraction = [0.15]",
+            "solid_fraction = [0.5]",
+            &["grid.solid_fraction", "line 5", "0.5", "(0, 1/3)"],
+        ),
+        (
+            "\"{deflate}\"",
+            "\"{deflat}\"",
+            &["unknown step \"deflat\""],
+        ),
+    ];
+    for (from, to, needles) in cases {
+        std::fs::write(&file, good.replace(from, to)).unwrap();
+        let dir = folder.join("never");
+        fails_with(&["campaign", "plan", arg(&file), "-o", arg(&dir)], needles);
+        assert!(!dir.exists(), "{to}: a directory was written");
+    }
+    // A grid with no key.
+    std::fs::write(
+        &file,
+        good.replace("solid_fraction = [0.15]\ntbar = [0.05]\n", ""),
+    )
+    .unwrap();
+    fails_with(
+        &[
+            "campaign",
+            "plan",
+            arg(&file),
+            "-o",
+            arg(&folder.join("never")),
+        ],
+        &["[grid]", "empty"],
+    );
+
+    // submit without sbatch on PATH: a clear error, no script written.
+    std::fs::write(&file, &good).unwrap();
+    let dir = folder.join("planned");
+    plan(&file, &dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_vesicle"))
+        .args(["campaign", "submit", arg(&dir)])
+        .env("PATH", "/nonexistent")
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("error:") && err.contains("sbatch"), "{err}");
+    assert!(!dir.join("slurm").exists());
+}
+
+/// The run files of a campaign directory's traces and how many states each holds.
+fn trace_states(dir: &std::path::Path) -> Vec<(String, usize)> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir.join("jobs")).unwrap() {
+        let run = entry.unwrap().path().join("deflate/run.h5");
+        if let Ok(r) = vesicle::io::run_file::RunFile::open(&run) {
+            out.push((run.display().to_string(), r.n_states()));
+        }
+    }
+    out
+}
+
+#[test]
+fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phase_diagram() {
+    let folder = scratch_dir("campaign-local");
+    let file = write_campaign(&folder, "{ from = 0.05, to = 0.2, count = 3 }", "0.88");
+    let dir = folder.join("run");
+    plan(&file, &dir);
+
+    // Start with two processes, kill the whole process group once a trace has states.
+    let mut child = {
+        use std::os::unix::process::CommandExt;
+        Command::new(env!("CARGO_BIN_EXE_vesicle"))
+            .args(["campaign", "run", arg(&dir), "--jobs", "2"])
+            .env("RAYON_NUM_THREADS", "1")
+            .process_group(0)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let start = Instant::now();
+    let killed_with = loop {
+        let traced = trace_states(&dir);
+        if traced.iter().any(|(_, n)| *n >= 3) {
+            break traced;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no trace got going"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the campaign ended before it could be killed"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let pgid = child.id() as i32;
+    Command::new("kill")
+        .args(["-9", &format!("-{pgid}")])
+        .status()
+        .unwrap();
+    child.wait().unwrap();
+    let before = status(&dir);
+    assert!(count(&before, "done") < 9, "{before}");
+    assert!(
+        count(&before, "failed") >= 1,
+        "an interrupted job shows as failed: {before}"
+    );
+
+    // The states stored before the kill, to check none is lost or changed.
+    let kept: Vec<(String, Vec<f64>)> = killed_with
+        .iter()
+        .map(|(run, _)| {
+            let r = vesicle::io::run_file::RunFile::open(std::path::Path::new(run)).unwrap();
+            (run.clone(), r.branch_column("vbar").unwrap())
+        })
+        .collect();
+
+    let out = vesicle(&["campaign", "run", arg(&dir), "--jobs", "2"]);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("resumed, done"),
+        "an interrupted trace resumes: {err}"
+    );
+    assert!(
+        err.contains("done already"),
+        "finished jobs are skipped: {err}"
+    );
+    let after = status(&dir);
+    assert_eq!(count(&after, "done"), 9, "{after}");
+    for (run, vbars) in &kept {
+        let r = vesicle::io::run_file::RunFile::open(std::path::Path::new(run)).unwrap();
+        assert!(r.is_complete());
+        let now = r.branch_column("vbar").unwrap();
+        assert!(now.len() >= vbars.len());
+        assert_eq!(
+            &now[..vbars.len()],
+            &vbars[..],
+            "{run}: a stored state changed"
+        );
+        assert!(*now.last().unwrap() <= 0.88, "{run} reaches its end");
+    }
+
+    // Every state of every run is in the table, each trace state with its class.
+    let table = collect(&dir, &folder.join("table.csv"));
+    let rows = states(&table);
+    let stored: usize = trace_states(&dir).iter().map(|(_, n)| n).sum::<usize>() + 3;
+    assert_eq!(rows.len(), stored, "{table}");
+    assert!(
+        rows.iter()
+            .filter(|r| r.0.ends_with("/deflate"))
+            .all(|r| !r.3.is_empty()),
+        "{table}"
+    );
+    // A rerun of a complete campaign runs nothing and collects the same table.
+    let out = ok(&["campaign", "run", arg(&dir)]);
+    assert!(!stderr(&out).contains("] done  "), "{}", stderr(&out));
+    assert_eq!(collect(&dir, &folder.join("table2.csv")), table);
+    // The HDF5 table holds the same rows.
+    ok(&[
+        "campaign",
+        "collect",
+        arg(&dir),
+        "-o",
+        arg(&folder.join("table.h5")),
+    ]);
+    let png = folder.join("phase.png");
+    let out = ok(&[
+        "plot",
+        "phase",
+        arg(&folder.join("table.h5")),
+        "--x",
+        "strain-tension",
+        "--y",
+        "tbar-inverse",
+        "--log-y",
+        "-o",
+        arg(&png),
+        "--json",
+    ]);
+    let summary: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    assert_eq!(summary["rows"].as_array().unwrap().len(), 3, "{summary}");
+    assert!(!summary["classes"].as_array().unwrap().is_empty());
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+}
