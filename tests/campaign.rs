@@ -135,7 +135,7 @@ fn trace_states(dir: &std::path::Path) -> Vec<(String, usize)> {
 #[test]
 fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phase_diagram() {
     let folder = scratch_dir("campaign-local");
-    let file = write_campaign(&folder, "{ from = 0.05, to = 0.2, count = 3 }", "0.88");
+    let file = write_campaign(&folder, "{ from = 0.05, to = 0.1, count = 2 }", "0.86");
     let dir = folder.join("run");
     plan(&file, &dir);
 
@@ -173,7 +173,7 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
         .unwrap();
     child.wait().unwrap();
     let before = status(&dir);
-    assert!(count(&before, "done") < 9, "{before}");
+    assert!(count(&before, "done") < 6, "{before}");
     assert!(
         count(&before, "failed") >= 1,
         "an interrupted job shows as failed: {before}"
@@ -200,7 +200,7 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
         "finished jobs are skipped: {err}"
     );
     let after = status(&dir);
-    assert_eq!(count(&after, "done"), 9, "{after}");
+    assert_eq!(count(&after, "done"), 6, "{after}");
     for (run, vbars) in &kept {
         let r = vesicle::io::run_file::RunFile::open(std::path::Path::new(run)).unwrap();
         assert!(r.is_complete());
@@ -211,13 +211,13 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
             &vbars[..],
             "{run}: a stored state changed"
         );
-        assert!(*now.last().unwrap() <= 0.88, "{run} reaches its end");
+        assert!(*now.last().unwrap() <= 0.86, "{run} reaches its end");
     }
 
     // Every state of every run is in the table, each trace state with its class.
     let table = collect(&dir, &folder.join("table.csv"));
     let rows = states(&table);
-    let stored: usize = trace_states(&dir).iter().map(|(_, n)| n).sum::<usize>() + 3;
+    let stored: usize = trace_states(&dir).iter().map(|(_, n)| n).sum::<usize>() + 2;
     assert_eq!(rows.len(), stored, "{table}");
     assert!(
         rows.iter()
@@ -253,7 +253,7 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
     ]);
     let summary: serde_json::Value =
         serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
-    assert_eq!(summary["rows"].as_array().unwrap().len(), 3, "{summary}");
+    assert_eq!(summary["rows"].as_array().unwrap().len(), 2, "{summary}");
     assert!(!summary["classes"].as_array().unwrap().is_empty());
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
 }

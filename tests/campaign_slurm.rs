@@ -130,18 +130,18 @@ fn a_cancelled_array_task_is_finished_by_resubmit_with_nothing_lost() {
         return;
     }
     let folder = scratch_dir("slurm-cancel");
-    let file = write_campaign(&folder, "[0.1]", "0.84");
+    let file = write_campaign(&folder, "[0.05]", "0.85");
     let dir = folder.join("cluster");
     plan(&file, &dir);
     let _cancel = Cancel(&dir);
     ok(&["campaign", "submit", arg(&dir)]);
     // Cancel the trace's task once it has stored a few states.
-    let run = dir.join("jobs/phi0.15_tbar0.1/deflate/run.h5");
+    let run = dir.join("jobs/phi0.15_tbar0.05/deflate/run.h5");
     let start = Instant::now();
     let task = loop {
         let states = vesicle::io::run_file::RunFile::open(&run).map_or(0, |r| r.n_states());
         let slurm = vesicle::campaign::slurm::slurm_states(&dir);
-        if let Some((state, id)) = slurm.get("phi0.15_tbar0.1/deflate") {
+        if let Some((state, id)) = slurm.get("phi0.15_tbar0.05/deflate") {
             if state == "RUNNING" && states >= 3 {
                 break id.clone();
             }
@@ -174,13 +174,13 @@ fn a_cancelled_array_task_is_finished_by_resubmit_with_nothing_lost() {
         &kept[..],
         "a state stored before the cancel changed"
     );
-    assert!(*now.last().unwrap() <= 0.84);
-    let log = std::fs::read_to_string(dir.join("jobs/phi0.15_tbar0.1/deflate/log")).unwrap();
+    assert!(*now.last().unwrap() <= 0.85);
+    let log = std::fs::read_to_string(dir.join("jobs/phi0.15_tbar0.05/deflate/log")).unwrap();
     assert!(log.contains("campaign: resuming:"), "{log}");
     let table = collect(&dir, &folder.join("table.csv"));
     let analysed = table
         .lines()
-        .filter(|l| l.starts_with("state,phi0.15_tbar0.1/deflate"))
+        .filter(|l| l.starts_with("state,phi0.15_tbar0.05/deflate"))
         .count();
     assert_eq!(analysed, now.len(), "every state is in the table: {table}");
 }

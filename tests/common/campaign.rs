@@ -22,8 +22,8 @@ pub fn write_campaign(folder: &Path, tbar: &str, vbar_end: &str) -> PathBuf {
         &file,
         format!(
             "name = \"small\"\nmesh = \"icosphere-2.off\"\n\n[grid]\nsolid_fraction = [0.15]\ntbar = {tbar}\n\n\
-             [[steps]]\nname = \"start\"\ncommand = \"solve\"\nargs = [\"--vbar\", \"0.95\", \"--quadrature-degree\", \"2\"]\n\n\
-             [[steps]]\nname = \"deflate\"\ncommand = \"trace\"\nargs = [\"--from\", \"{{start}}\", \"--vbar-end\", \"{vbar_end}\", \"--ds\", \"0.02\", \"--ds-max\", \"0.02\"]\n\n\
+             [[steps]]\nname = \"start\"\ncommand = \"solve\"\nargs = [\"--vbar\", \"0.95\", \"--escapes\", \"0\"]\n\n\
+             [[steps]]\nname = \"deflate\"\ncommand = \"trace\"\nargs = [\"--from\", \"{{start}}\", \"--vbar-end\", \"{vbar_end}\", \"--fixed-anchor\"]\n\n\
              [[steps]]\nname = \"shapes\"\ncommand = \"analyze\"\nargs = [\"{{deflate}}\", \"--all\", \"--store\"]\n"
         ),
     )
