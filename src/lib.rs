@@ -26,7 +26,9 @@
 //!     crossings of traced branches;
 //! 13. [`validation`]: independent references (axisymmetric fluid vesicles);
 //! 14. [`render`]: pictures and plots from plain arrays;
-//! 15. [`error`]: the crate-wide error, which every layer's own error converts into.
+//! 15. [`error`]: the crate-wide error, which every layer's own error converts into;
+//! 16. [`campaign`]: parameter studies as planned jobs, run locally or as Slurm job
+//!     arrays, and collected into tables.
 //!
 //! The validation studies behind `vesicle validate` are an application of this API
 //! and live in the program (src/studies), not here.
@@ -78,9 +80,10 @@ pub mod solve;
 pub mod io;
 
 pub mod analysis;
-
 pub mod validation;
 
 pub mod render;
 
 pub mod error;
+
+pub mod campaign;

@@ -11,11 +11,13 @@
 //! their defaults are read from [`Parameters::default`], the single source of them.
 
 mod analyze;
+mod campaign;
 mod compare;
 mod energy;
 mod geometry;
 mod info;
 mod mesh;
+mod phase;
 mod plot;
 mod render;
 mod report;
@@ -92,6 +94,10 @@ enum Command {
     /// What a run file holds: recipe, states, special points, trace segments,
     /// completeness.
     Info(info::InfoArgs),
+    /// Parameter studies: plan a campaign file into jobs, run them here or on Slurm,
+    /// follow them, collect every state into one table.
+    #[command(subcommand)]
+    Campaign(campaign::CampaignCommand),
 }
 
 /// Why a subcommand failed: a user error of the library, or an equilibrium solve that
@@ -162,6 +168,7 @@ pub fn run() -> ExitCode {
         Command::Compare(args) => compare::run(args).map_err(Into::into),
         Command::Analyze(args) => analyze::run(args, cli.json).map_err(Into::into),
         Command::Info(args) => info::run(args).map_err(Into::into),
+        Command::Campaign(command) => campaign::run(command).map_err(Into::into),
     };
     match report.and_then(|r| Ok(r.print(cli.json, cli.verbose)?)) {
         Ok(()) => ExitCode::SUCCESS,
