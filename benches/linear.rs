@@ -28,10 +28,10 @@
 use std::time::Instant;
 use vesicle::energy::Order;
 use vesicle::mesh::icosphere;
-use vesicle::model::{Parameters, Vesicle};
 use vesicle::model::Targets;
-use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
+use vesicle::model::{Parameters, Vesicle};
 use vesicle::numerics::ordering::{self, Ordering};
+use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
 use vesicle::solve::SymmetricFactor;
 use vesicle::stability::ReducedSpace;
 use vesicle::validation::axisymmetric::{self, Branch};

@@ -12,11 +12,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
-use vesicle::io::IoError;
 use vesicle::io::run_file::{
     xdmf_path, Array, RunFile, RunFileError, RunHeader, RunMesh, RunWriter, Scalar, StateRecord,
     StateScalars,
 };
+use vesicle::io::IoError;
 use vesicle::model::State;
 use vesicle::model::{Parameters, SurfaceSampler, Vesicle};
 use vesicle::solve::newton::Anchor;

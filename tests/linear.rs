@@ -80,9 +80,7 @@ fn nested_dissection_is_a_valid_vertex_ordering_with_less_fill() {
     );
     // Automatic picks nested dissection at this size.
     assert_eq!(
-        v.assembler.pattern().symmetric_factor()
-            .unwrap()
-            .ordering(),
+        v.assembler.pattern().symmetric_factor().unwrap().ordering(),
         Ordering::NestedDissection
     );
 }
@@ -144,7 +142,13 @@ fn inertia_is_the_dense_eigenvalue_count_for_every_ordering() {
     let residual = |x: &[f64]| {
         let mut ax = vec![0.0; n];
         let p = v.assembler.pattern();
-        vesicle::numerics::linear::symmetric_product(p.col_ptr(), p.row_idx(), &shifted, x, &mut ax);
+        vesicle::numerics::linear::symmetric_product(
+            p.col_ptr(),
+            p.row_idx(),
+            &shifted,
+            x,
+            &mut ax,
+        );
         let r: f64 = ax.iter().zip(&b).map(|(a, b)| (a - b).powi(2)).sum();
         let s: f64 = b.iter().map(|b| b * b).sum();
         (r / s).sqrt()

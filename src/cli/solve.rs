@@ -786,7 +786,12 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     );
     if let ([one], 1) = (solved.as_slice(), inputs.vbar.len()) {
         return Ok(single_report(
-            args, &origin, &settings, one, (analysis, work), total_s,
+            args,
+            &origin,
+            &settings,
+            one,
+            (analysis, work),
+            total_s,
         )?);
     }
     let mut report = Report::new(format!(

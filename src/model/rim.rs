@@ -7,8 +7,8 @@
 //! The limit rim is sampled where [`SurfaceSampler`] evaluates the surface: at the rim's
 //! control vertices and the midpoints of its edges.
 
-use super::{SurfaceSampler, Vesicle};
 use super::error::Result;
+use super::{SurfaceSampler, Vesicle};
 
 /// Deviations of a composite's reference from the round disc (lengths in units of the
 /// unit sphere the net was built on).

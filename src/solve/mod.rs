@@ -18,6 +18,8 @@ pub mod newton;
 pub mod stabilization;
 pub mod trace;
 
+pub use crate::numerics::linear::{FactorError, Inertia, LinearSolverStats, SymmetricFactor};
+pub use crate::numerics::ordering::Ordering;
 pub use drive::Ramp;
 pub use kkt::KktSystem;
 pub use newton::{
@@ -25,5 +27,3 @@ pub use newton::{
     FLOOR_BAND,
 };
 pub use stabilization::{Anchor, Stabilization};
-pub use crate::numerics::linear::{FactorError, Inertia, LinearSolverStats, SymmetricFactor};
-pub use crate::numerics::ordering::Ordering;
