@@ -167,9 +167,9 @@ mod tests {
 
     #[test]
     fn superlinear_on_a_convex_function_where_plain_regula_falsi_crawls() {
-        // e^x − 2 on [0, 3], convex across the bracket: plain regula falsi keeps the
-        // right end and converges linearly (its error falls by about 0.6 per step
-        // here). Measured with this code: 19 evaluations to |f| ≤ 1e-13.
+        // e^x − 2 on [0, 3], convex across the bracket, where plain regula falsi keeps
+        // the right end and converges only linearly. Measured with this code: 19
+        // evaluations to |f| ≤ 1e-13.
         let s = solve(|x| x.exp() - 2.0, 0.0, 3.0, 1e-13);
         assert!(s.converged());
         assert!((s.best().0 - 2f64.ln()).abs() < 1e-12, "{}", s.best().0);

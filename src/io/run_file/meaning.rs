@@ -82,6 +82,11 @@ pub const CATALOGUE: &[(&str, &str, &str)] = &[
     ("face_is_solid", FLAG, "1 on the solid's control faces"),
     ("input_points", LEN, "the control mesh as read (the recipe, before flat cap, ellipsoid or refinement)"),
     ("input_faces", INDEX, "faces of the input mesh (only when refined)"),
+    (
+        "input_face_is_solid",
+        FLAG,
+        "1 on the solid faces of the input net (only for a labelled composite net)",
+    ),
     ("reference_points", LEN, "initial control net: the flat-cap start (the solid's stress-free reference), a fluid's start shape"),
     ("refined_triangles", INDEX, "once-Loop-refined triangulation of the sampled fields; face f has children 4f ... 4f+3"),
     ("refined_solid", FLAG, "1 on the solid's refined triangles"),

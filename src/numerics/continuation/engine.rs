@@ -119,7 +119,7 @@ fn check_scaling(scaling: &Scaling, n: usize) -> Result<()> {
     } else {
         return Ok(());
     };
-    Err(ContinuationError::Scaling { problem }.into())
+    Err(ContinuationError::Scaling { problem })
 }
 
 impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
@@ -152,8 +152,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
             return Err(ContinuationError::Dimension {
                 expected: self.curve.n,
                 found: u0.len(),
-            }
-            .into());
+            });
         }
         let mut x = Extended {
             u: u0.to_vec(),
@@ -205,7 +204,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
     ) -> Result<Trace> {
         let start = Instant::now();
         if point.kind != SpecialKind::BranchPoint {
-            return Err(ContinuationError::NotABranchPoint { kind: point.kind }.into());
+            return Err(ContinuationError::NotABranchPoint { kind: point.kind });
         }
         let failure = |reason| ContinuationError::Switch {
             lambda: point.lambda,
@@ -215,8 +214,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
             return Err(ContinuationError::Dimension {
                 expected: self.curve.n,
                 found: point.u.len(),
-            }
-            .into());
+            });
         }
         if !(ds.is_finite() && ds >= self.settings.ds_min) {
             return Err(ContinuationError::Setting {
@@ -244,7 +242,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
             match self.step_along(&x_star, &t, 0.0, ds, &kernel) {
                 Ok((node, correction, _)) => break (node, correction),
                 Err(rejection) if ds / 2.0 < self.settings.ds_min => {
-                    return Err(failure(SwitchFailure::Correction(rejection)).into())
+                    return Err(failure(SwitchFailure::Correction(rejection)))
                 }
                 Err(_) => ds /= 2.0,
             }
@@ -394,8 +392,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
                             accepted: trace.accepted_steps,
                             rejection,
                             trace: Box::new(trace),
-                        }
-                        .into());
+                        });
                     }
                     flow
                 }
