@@ -62,9 +62,10 @@ pub struct ValidateArgs {
     /// The studies' progress on standard error: off, error, warn, info, debug or trace.
     #[arg(long = "log", env = "VESICLE_LOG", value_name = "LEVEL", default_value = "info", value_parser = log_level)]
     log: LevelFilter,
-    /// More progress than --log (each -v one level more).
-    #[arg(short, long, action = ArgAction::Count)]
-    verbose: u8,
+    /// More progress than --log (each -v one level more; the global --verbose is
+    /// about the report's long series, not the progress).
+    #[arg(short = 'v', action = ArgAction::Count)]
+    louder: u8,
 }
 
 /// A `log` level by name (any case).
@@ -190,7 +191,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         (&[3], &[0.9])
     };
     let composite_tbars: &[f64] = if full { &[1e-1, 1e-2, 1e-3] } else { &[1e-2] };
-    crate::logger::install(crate::logger::raised(args.log, args.verbose));
+    crate::logger::install(crate::logger::raised(args.log, args.louder));
     let convergence_levels = convergence_levels(args.convergence_levels.as_deref())?;
     let convergence_figure = path
         .parent()
