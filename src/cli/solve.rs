@@ -11,10 +11,9 @@
 //! to a volume-preserving ellipsoid (`prolate`, `oblate`) or from the mesh as given
 //! (`sphere`); a composite vesicle only from its flat-cap shape, the one state whose
 //! solid is its own stress-free reference. Both are solved directly
-//! ([`NewtonSolver::solve`]): its globalization reaches v̄ without help, while the
-//! target ramp [`NewtonSolver::solve_to`] failed where the direct solve converged
-//! (level 3, Φ = 0.15, t̄ = 1e-2, v̄ = 0.9: the ramp's final solve stalls at a relative
-//! residual of 0.5; the direct solve converges in 39 iterations).
+//! ([`NewtonSolver::solve`]): its globalization reaches v̄ without help (a homotopy
+//! on the constraint targets, tried before, failed where the direct solve converged:
+//! validation/NEWTON.md).
 //!
 //! Runs (`-o run.h5`, [`vesicle::io::run_file`]):
 //! - `--vbar 0.95,0.9,0.85` is a natural-parameter sweep: each solve starts from the
@@ -60,7 +59,6 @@ use vesicle::solve::march::{
 };
 use vesicle::solve::newton::{Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver};
 use vesicle::solve::LinearSolverStats;
-use vesicle::subdivision::refine::subdivide_points;
 
 /// Default aspect ratios (height over diameter) of the ellipsoidal starts.
 const PROLATE_ASPECT: f64 = 1.5;
@@ -520,8 +518,7 @@ pub(super) fn origin(
                 // state starts afresh (a new anchor at its own positions).
                 let mut state = stored.state;
                 for _ in 0..args.refine {
-                    state.x = subdivide_points(&vesicle.mesh, &state.x)?;
-                    vesicle = vesicle.refined()?;
+                    (vesicle, state) = vesicle.refined_with(&state)?;
                 }
                 StartState::Subdivided(state, stored.scalars.vbar_target)
             };
@@ -891,7 +888,6 @@ fn single_report(
         vesicle.reduced.energy(eq.stabilization_energy),
     )?;
     report.put("anchor_levels", eq.anchor_levels)?;
-    report.put("escapes", eq.escapes)?;
     report.put("physical_escapes", eq.physical_escapes)?;
     report.put(
         "escape_failure",

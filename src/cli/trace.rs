@@ -291,9 +291,9 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     let start_eq = match (&branch_point, &stored) {
         (Some(_), _) => None,
         (None, Some((anchor, v))) if *v == vbar0 => {
-            Some(solver.restart(current.clone(), anchor, targets_at(vesicle, vbar0))?)
+            Some(solver.restart(current.clone(), anchor, Targets::at(vesicle, vbar0))?)
         }
-        (None, _) => Some(solver.solve(current.clone(), targets_at(vesicle, vbar0))?),
+        (None, _) => Some(solver.solve(current.clone(), Targets::at(vesicle, vbar0))?),
     };
     let direction = match (vbar_end, resuming) {
         (_, true) => resumed_direction(out, vbar_end, vbar0)?,
@@ -547,13 +547,6 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     )?;
     report.put("settings", settings)?;
     Ok(report)
-}
-
-fn targets_at(vesicle: &vesicle::model::Vesicle, vbar: f64) -> Targets {
-    Targets {
-        fluid_area: vesicle.fluid_area_target,
-        volume: vesicle.reduced.volume_at(vbar),
-    }
 }
 
 fn count(n: Option<usize>) -> String {

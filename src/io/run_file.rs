@@ -76,8 +76,8 @@ use super::xdmf::{self, XdmfLayout};
 use super::{temporary_beside, write_atomically};
 use crate::io::IoError;
 use crate::mesh::TriMesh;
-use crate::model::State;
 use crate::model::{MembraneQuadrature, Parameters, SampledSurface, SurfaceSampler, Vesicle};
+use crate::model::{ReducedScalars, State};
 use crate::solve::newton::{Anchor, Equilibrium};
 use h5::types::VarLenUnicode;
 use hdf5_metno as h5;
@@ -255,22 +255,18 @@ pub struct StateScalars {
 impl StateScalars {
     /// The scalars of a converged equilibrium of `vesicle` solved for `vbar_target`.
     pub fn of(vesicle: &Vesicle, eq: &Equilibrium, vbar_target: f64) -> Self {
-        let reduced = &vesicle.reduced;
-        let p = &vesicle.parameters;
         let e = &eq.energies;
-        let tension = reduced.tension(eq.state.tension);
+        let r = ReducedScalars::of(vesicle, e, &eq.state);
         let solid = vesicle.solid.is_some();
         StateScalars {
             vbar_target,
-            vbar: reduced.volume(e.volume),
-            energy: reduced.energy(e.bending + e.strain),
-            bending: reduced.energy(e.bending),
-            strain: reduced.energy(e.strain),
-            tension,
-            strain_tension: p
-                .solid_fraction
-                .map(|phi| p.tbar.powi(2) * tension / (p.beta * phi)),
-            pressure: reduced.pressure(eq.state.pressure),
+            vbar: r.vbar,
+            energy: r.energy,
+            bending: r.bending,
+            strain: r.strain,
+            tension: r.tension,
+            strain_tension: r.strain_tension,
+            pressure: r.pressure,
             n_neg: eq.n_neg,
             stable: eq.stable(),
             iterations: eq.iterations(),
@@ -308,23 +304,19 @@ impl StateScalars {
         out
     }
 
-    /// Names of the standard scalars (those of [`StateScalars::named`]).
-    pub const NAMES: [&'static str; 14] = [
-        "vbar_target",
-        "vbar",
-        "energy",
-        "bending",
-        "strain",
-        "tension",
-        "strain_tension",
-        "pressure",
-        "n_neg",
-        "stable",
-        "iterations",
-        "residual",
-        "fluid_area",
-        "solid_area_fraction",
-    ];
+    /// Whether `name` is one of the standard scalars (those of [`StateScalars::named`]).
+    pub fn is_standard(name: &str) -> bool {
+        const SOLVE: [&str; 7] = [
+            "vbar_target",
+            "n_neg",
+            "stable",
+            "iterations",
+            "residual",
+            "fluid_area",
+            "solid_area_fraction",
+        ];
+        ReducedScalars::NAMES.contains(&name) || SOLVE.contains(&name)
+    }
 
     /// Rebuilds the scalars from a lookup by name.
     fn from_lookup(mut get: impl FnMut(&str) -> Result<Option<Scalar>>) -> Result<Self> {
@@ -840,7 +832,7 @@ impl RunWriter {
 /// The sidecar's scalars among a state's named scalars.
 fn xdmf_row<'a>(named: impl Iterator<Item = (&'a str, f64)>) -> xdmf::StateScalarRow {
     named
-        .filter(|(n, _)| xdmf::GRID_SCALARS.contains(n))
+        .filter(|(n, _)| xdmf::is_grid_scalar(n))
         .map(|(n, x)| (n.to_string(), x))
         .collect()
 }
@@ -1255,10 +1247,7 @@ impl RunFile {
         })?;
         let extra_scalars = names
             .iter()
-            .filter(|n| {
-                !StateScalars::NAMES.contains(&n.as_str())
-                    && !STATE_MULTIPLIERS.contains(&n.as_str())
-            })
+            .filter(|n| !StateScalars::is_standard(n) && !STATE_MULTIPLIERS.contains(&n.as_str()))
             .map(|n| Ok((n.clone(), get_scalar(&g, n).at(p, &what)?)))
             .collect::<Result<Vec<_>>>()?;
         let field = |name: &str| -> Result<Vec<f64>> { Ok(self.field(k, name)?.data) };

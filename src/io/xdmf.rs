@@ -11,7 +11,7 @@
 //!   `gaussian_curvature_K`, `strain_norm`;
 //! - cell data `solid` (`/mesh/refined_solid`);
 //! - grid-centred attributes (ParaView's field data) with the state's scalars under
-//!   their run-file names ([`GRID_SCALARS`]). meshio's reader refuses a `Center="Grid"`
+//!   their run-file names ([`is_grid_scalar`]). meshio's reader refuses a `Center="Grid"`
 //!   attribute inside a step, so they are written once per state in an `Information`
 //!   element of the domain and pulled into the state's grid by an `xi:include`:
 //!   ParaView resolves it, meshio skips it.
@@ -28,6 +28,7 @@
 //! every state ([`super::write_atomically`]), so it always lists exactly the states the
 //! HDF5 file holds and is never half-written.
 
+use crate::model::ReducedScalars;
 use std::fmt::Write as _;
 
 /// What the sidecar needs to know about the run file.
@@ -64,19 +65,12 @@ pub const VECTOR_FIELDS: [(&str, &str); 3] = [
     ("normals", "Normals"),
 ];
 
-/// The state scalars given to readers as grid-centred attributes (run-file names).
-pub const GRID_SCALARS: [&str; 10] = [
-    "vbar",
-    "energy",
-    "bending",
-    "strain",
-    "tension",
-    "strain_tension",
-    "pressure",
-    "n_neg",
-    "stable",
-    "arclength",
-];
+/// Whether the state scalar `name` (run-file name) is given to readers as a
+/// grid-centred attribute: the reduced scalars of the state, its stability and its
+/// arclength along a trace.
+pub fn is_grid_scalar(name: &str) -> bool {
+    ReducedScalars::NAMES.contains(&name) || ["n_neg", "stable", "arclength"].contains(&name)
+}
 
 /// The time axis of the series (module doc).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -96,7 +90,7 @@ impl TimeAxis {
     }
 }
 
-/// The scalars of one state, by run-file name (those of [`GRID_SCALARS`] it has).
+/// The scalars of one state, by run-file name (those of [`is_grid_scalar`]).
 pub type StateScalarRow = Vec<(String, f64)>;
 
 fn increasing(values: &[f64]) -> bool {

@@ -64,7 +64,7 @@ pub mod vesicle;
 
 pub use error::ModelError;
 pub use sampled::{SampledSurface, SurfaceSampler};
-pub use state::{limit_normals, lumped_areas, State, Targets};
+pub use state::{limit_normals, lumped_areas, ReducedScalars, State, Targets};
 pub use vesicle::{
     check_reduced_volume, check_solid_fraction, flat_cap_start, Energies, MembraneQuadrature,
     Parameters, TermIndex, Vesicle, VBAR_MAX_SOLID,

@@ -2,9 +2,11 @@
 //! X with the multipliers γ (tension) and P (pressure), the constraint targets
 //! A_f0 and V0, and two per-vertex quantities of the limit surface that the solver
 //! and the stability analysis weigh displacements with: the lumped area
-//! m_i = Σ_{faces f ∋ i} A_f/3 and the limit normal n_i.
+//! m_i = Σ_{faces f ∋ i} A_f/3 and the limit normal n_i; and the state's scalars in
+//! the reduced groups of docs/conventions.md, the one list every report, table and
+//! run file of a state is made from.
 
-use super::Vesicle;
+use super::{Energies, Vesicle};
 use nalgebra::Vector3;
 
 /// The constraint targets A_f0 and V0.
@@ -33,6 +35,49 @@ pub struct State {
     pub tension: f64,
     /// P (unreduced).
     pub pressure: f64,
+}
+
+/// The reduced scalars of a state (docs/conventions.md): v̄ = V/(4πR³/3),
+/// Ē = (E_bend + E_strain)/8πB_f with its two parts, γ̄ = γR²/B_f, the strain
+/// tension γ̃ = t̄²γ̄/(βΦ) of a composite, and P̄ = PR³/B_f.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ReducedScalars {
+    pub vbar: f64,
+    pub energy: f64,
+    pub bending: f64,
+    pub strain: f64,
+    pub tension: f64,
+    /// Only with a solid.
+    pub strain_tension: Option<f64>,
+    pub pressure: f64,
+}
+
+impl ReducedScalars {
+    /// Their names, in the order of the run file's branch table.
+    pub const NAMES: [&'static str; 7] = [
+        "vbar",
+        "energy",
+        "bending",
+        "strain",
+        "tension",
+        "strain_tension",
+        "pressure",
+    ];
+
+    /// The scalars of `state` of `vesicle`, whose energies are `energies`.
+    pub fn of(vesicle: &Vesicle, energies: &Energies, state: &State) -> Self {
+        let r = &vesicle.reduced;
+        let tension = r.tension(state.tension);
+        ReducedScalars {
+            vbar: r.volume(energies.volume),
+            energy: r.energy(energies.bending + energies.strain),
+            bending: r.energy(energies.bending),
+            strain: r.energy(energies.strain),
+            tension,
+            strain_tension: vesicle.parameters.strain_tension(tension),
+            pressure: r.pressure(state.pressure),
+        }
+    }
 }
 
 impl State {

@@ -31,7 +31,7 @@
 //! spontaneous curvature `c0 = c̄0 / R` (on fluid and solid alike).
 
 use super::error::{ModelError, Result};
-use super::{area_of, enclosed_volume, Bending, Membrane, Reduced, SolidPart};
+use super::{area_of, enclosed_volume, Bending, Membrane, Reduced, SolidPart, State};
 use crate::assembly::{Assembler, Assembly, Integrand};
 use crate::checks::{check_open_range, OutOfRange};
 use crate::energy::{Helfrich, Order, SvkMaterial};
@@ -297,6 +297,20 @@ impl Vesicle {
             None => None,
         };
         Self::on_control_net(mesh, solid, self.parameters, self.refinements + 1)
+    }
+
+    /// This vesicle refined ([`Self::refined`]) and `state` carried onto the finer
+    /// net: its control points subdivided (the same limit surface), γ and P as they
+    /// are. The stabilization anchor of a coarse equilibrium does not carry over: a
+    /// solve of the refined state starts with a fresh one.
+    pub fn refined_with(&self, state: &State) -> Result<(Self, State)> {
+        let x = subdivide_points(&self.mesh, &state.x)?;
+        let refined = State {
+            x,
+            tension: state.tension,
+            pressure: state.pressure,
+        };
+        Ok((self.refined()?, refined))
     }
 
     /// The vesicle on a control net `mesh` (its initial shape), with the solid's

@@ -3,6 +3,13 @@
 //! plotting library and no system font is used, so a picture is the same on every
 //! machine.
 //!
+//! Decision: the 2-D plots stay on this module rather than the plotters crate, which
+//! was measured against it (validation/PLOTS.md): plotters would add 13 crates and an
+//! embedded TrueType font to the build, draws aliased lines in its bitmap backend and
+//! mis-places the combining macron of v̄, and would still need our own elements for
+//! stability-split branches, special points and colour bars. Its one gain, SVG, is
+//! smaller to get from this module's own drawing calls.
+//!
 //! Modules, one job each:
 //! - [`font`]: the crate's own 5×9 bitmap font and text layout (with `^{}`/`_{}`);
 //! - [`canvas`]: the image, anti-aliased strokes, filled shapes, markers, text, PNG;

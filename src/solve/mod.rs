@@ -5,12 +5,10 @@
 //!   complement of the two constraints, inertia);
 //! - [`newton`]: the globalized Newton driver on it, with stabilization levels;
 //! - [`escape`]: leaving saddles along negative curvature;
-//! - [`drive`]: the homotopy on the constraint targets for distant targets;
 //! - [`march`]: sequences of solves in v̄ (step rule, fallback policy, typed failures);
 //! - [`trace`]: the vesicle as a continuation problem in v̄, for
 //!   [`crate::numerics::continuation`].
 
-pub mod drive;
 pub mod escape;
 pub mod kkt;
 pub mod march;
@@ -20,7 +18,6 @@ pub mod trace;
 
 pub use crate::numerics::linear::{FactorError, Inertia, LinearSolverStats, SymmetricFactor};
 pub use crate::numerics::ordering::Ordering;
-pub use drive::Ramp;
 pub use kkt::KktSystem;
 pub use newton::{
     Equilibrium, Failure, Iteration, Mode, NewtonSettings, NewtonSolver, SolveError, Timings,

@@ -33,7 +33,7 @@ use vesicle::model::{Parameters, Vesicle};
 use vesicle::model::{State, Targets};
 use vesicle::numerics::roots::{illinois, Bracketed, Outcome};
 use vesicle::solve::march::{
-    march, Anchoring, Attempt, Control, Course, End, MarchError, Policy, Reached, Steps, Taken,
+    march, Anchoring, Attempt, Control, Course, End, Policy, Reached, Steps, Taken,
 };
 use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver};
 
@@ -180,10 +180,7 @@ impl<'a> Sweep<'a> {
                 })
             },
         )
-        .map_err(|e| match e {
-            MarchError::Step(failure) => StudyError::March(failure),
-            MarchError::Observer(never) => match never {},
-        })?;
+        .map_err(StudyError::from)?;
         let row = |r: Reached, wall_s| Row {
             vbar: r.vbar,
             eq: r.eq,

@@ -11,7 +11,7 @@
 //!   level is solved as [`super::composite_states`] solves it (from the flat cap,
 //!   minimizing: the minimizer converges first to the axisymmetric saddle, n_neg = 2,
 //!   and escapes it to the stable, roll-like quasi-prolate, [`vesicle::solve::newton`]
-//!   step 4); every finer level is its coarser neighbour refined
+//!   step 3); every finer level is its coarser neighbour refined
 //!   ([`Vesicle::refined`]) and solved from the coarser equilibrium, subdivided. So
 //!   the solid's rim and reference are those labelled on the coarsest level at every
 //!   level: the levels discretize one continuous problem, and the differences are
@@ -64,12 +64,10 @@ use std::path::Path;
 use std::time::Instant;
 use vesicle::error::Result;
 use vesicle::mesh::icosphere;
-use vesicle::model::State;
-use vesicle::model::Vesicle;
+use vesicle::model::{ReducedScalars, State, Vesicle};
 use vesicle::render::canvas::MarkerShape;
 use vesicle::render::plot::{Figure, Scale, Series};
 use vesicle::solve::newton::Equilibrium;
-use vesicle::subdivision::refine::subdivide_points;
 use vesicle::validation::axisymmetric::{self, Branch};
 
 /// Reduced volume of the fluid prolate.
@@ -147,7 +145,7 @@ struct Case {
 }
 
 fn measured(vesicle: &Vesicle, level: u32, eq: &Equilibrium, wall_s: f64) -> Measured {
-    let r = vesicle.reduced;
+    let scalars = ReducedScalars::of(vesicle, &eq.energies, &eq.state);
     let class = if vesicle.solid.is_some() {
         vesicle::analysis::analyze(vesicle, &eq.state.x).map_or_else(
             |e| format!("analysis failed: {e}"),
@@ -159,11 +157,7 @@ fn measured(vesicle: &Vesicle, level: u32, eq: &Equilibrium, wall_s: f64) -> Mea
     Measured {
         level,
         vertices: vesicle.n_vertices(),
-        values: [
-            r.energy(eq.energies.bending + eq.energies.strain),
-            r.tension(eq.state.tension),
-            r.pressure(eq.state.pressure),
-        ],
+        values: [scalars.energy, scalars.tension, scalars.pressure],
         n_neg: eq.n_neg,
         physical_escapes: eq.physical_escapes,
         class,
@@ -207,15 +201,15 @@ fn composite(levels: &[u32]) -> Result<Case> {
     let mut cumulative = 0.0;
     for (i, &level) in levels.iter().enumerate() {
         if i > 0 {
-            let finer = vesicle.refined()?;
-            start = match start {
-                Some(s) => Some(State {
-                    x: subdivide_points(&vesicle.mesh, &s.x)?,
-                    ..s
-                }),
-                None => None,
+            let (finer, refined) = match start.take() {
+                Some(s) => {
+                    let (finer, refined) = vesicle.refined_with(&s)?;
+                    (finer, Some(refined))
+                }
+                None => (vesicle.refined()?, None),
             };
             vesicle = finer;
+            start = refined;
         }
         let mut sweep = Sweep::new(&vesicle)?;
         let row = match start.take() {

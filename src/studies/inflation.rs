@@ -69,7 +69,7 @@ use vesicle::error::Result;
 use vesicle::io::run_file::{RunHeader, RunMesh, RunWriter, StateRecord};
 use vesicle::mesh::icosphere;
 use vesicle::model::{Parameters, SurfaceSampler, Vesicle, VBAR_MAX_SOLID};
-use vesicle::model::{State, Targets};
+use vesicle::model::{ReducedScalars, State, Targets};
 use vesicle::render::canvas::MarkerShape;
 use vesicle::render::plot::{Figure, Scale, Series};
 use vesicle::solve::march::{
@@ -77,7 +77,6 @@ use vesicle::solve::march::{
     Taken,
 };
 use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
-use vesicle::subdivision::refine::subdivide_points;
 
 /// The net of the flat-cap start (protocol).
 pub const START_LEVEL: u32 = 3;
@@ -296,10 +295,7 @@ impl<'a> Level<'a> {
             &Self::policy(),
             |_| Ok::<_, Infallible>(Control::Continue),
         )
-        .map_err(|e| match e {
-            MarchError::Step(failure) => StudyError::March(failure),
-            MarchError::Observer(never) => match never {},
-        })?;
+        .map_err(StudyError::from)?;
         Ok(marched
             .last
             .expect("a stepped march ends at an equilibrium")
@@ -381,15 +377,14 @@ impl Recorder {
 /// The measured state of an equilibrium.
 fn measured(vesicle: &Vesicle, eq: &Equilibrium, wall_s: f64) -> Result<InflatedState> {
     let a = analyze(vesicle, &eq.state.x)?;
-    let r = &vesicle.reduced;
-    let tension = r.tension(eq.state.tension);
+    let s = ReducedScalars::of(vesicle, &eq.energies, &eq.state);
     Ok(InflatedState {
-        vbar: r.volume(eq.energies.volume),
-        tension,
-        strain_tension: vesicle.parameters.strain_tension(tension).unwrap_or(0.0),
-        energy: r.energy(eq.energies.bending + eq.energies.strain),
-        bending: r.energy(eq.energies.bending),
-        strain: r.energy(eq.energies.strain),
+        vbar: s.vbar,
+        tension: s.tension,
+        strain_tension: s.strain_tension.unwrap_or(0.0),
+        energy: s.energy,
+        bending: s.bending,
+        strain: s.strain,
         mean_abs_k: a.curvature.mean_abs_k,
         class: a.classification.class,
         margin: a.classification.margin,
@@ -416,13 +411,12 @@ pub fn inflate(case: InflationCase, run_file: Option<&Path>) -> Result<Inflation
     let mut started =
         started.map_err(|why| why.in_stage(format!("flat-cap start on level {START_LEVEL}")));
     for l in START_LEVEL + 1..=case.level {
-        let finer = vesicle.refined()?;
-        let start = match &started {
-            Ok(eq) => Some(State {
-                x: subdivide_points(&vesicle.mesh, &eq.state.x)?,
-                ..eq.state.clone()
-            }),
-            Err(_) => None,
+        let (finer, start) = match &started {
+            Ok(eq) => {
+                let (finer, start) = vesicle.refined_with(&eq.state)?;
+                (finer, Some(start))
+            }
+            Err(_) => (vesicle.refined()?, None),
         };
         vesicle = finer;
         if let Some(start) = start {

@@ -12,6 +12,7 @@ pub use composite::composite_states;
 pub use convergence::convergence;
 pub use inflation::inflation_study;
 use nalgebra::Vector3;
+use std::convert::Infallible;
 use std::fmt::Write;
 use std::time::Instant;
 pub use stiff::stiff_cases;
@@ -19,17 +20,16 @@ pub use traces::fluid_traces;
 use vesicle::error::Result;
 use vesicle::mesh::icosphere;
 use vesicle::model::check::check_derivatives;
-use vesicle::model::Targets;
-use vesicle::model::{Parameters, Vesicle};
+use vesicle::model::{Parameters, ReducedScalars, Targets, Vesicle};
 use vesicle::numerics::random::SplitMix;
-use vesicle::solve::march::StepFailure;
+use vesicle::solve::march::{MarchError, StepFailure};
 use vesicle::solve::newton::{Equilibrium, Failure, Mode, NewtonSettings, NewtonSolver};
 use vesicle::subdivision::SurfaceIntegrals;
 use vesicle::subdivision::{LoopSurface, TriangleRule};
 
 /// Why a study has no state where it wanted one (written into its table; the study
 /// goes on and its verdict counts the failure).
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum StudyError {
     #[error(transparent)]
     Solve(#[from] Failure),
@@ -39,6 +39,9 @@ pub enum StudyError {
     Factor(#[from] vesicle::numerics::linear::FactorError),
     #[error(transparent)]
     Stability(#[from] vesicle::stability::StabilityError),
+    /// (Shared: the continuation's error holds the problem's boxed error.)
+    #[error(transparent)]
+    Trace(std::sync::Arc<vesicle::numerics::continuation::ContinuationError>),
     /// A failure in a named stage of a study's protocol.
     #[error("{stage}: {source}")]
     Stage {
@@ -53,6 +56,21 @@ pub enum StudyError {
     VolumeBound(f64),
     #[error("{0} states")]
     StateLimit(usize),
+}
+
+impl From<vesicle::numerics::continuation::ContinuationError> for StudyError {
+    fn from(e: vesicle::numerics::continuation::ContinuationError) -> Self {
+        StudyError::Trace(std::sync::Arc::new(e))
+    }
+}
+
+impl From<MarchError<Infallible>> for StudyError {
+    fn from(e: MarchError<Infallible>) -> Self {
+        match e {
+            MarchError::Step(failure) => StudyError::March(failure),
+            MarchError::Observer(never) => match never {},
+        }
+    }
 }
 
 impl StudyError {
@@ -265,10 +283,7 @@ fn fluid_state(level: u32, aspect: f64, vbar: f64) -> Result<FluidState> {
         ..NewtonSettings::default()
     };
     let mut solver = NewtonSolver::new(&vesicle, settings)?;
-    let targets = Targets {
-        fluid_area: vesicle.fluid_area_target,
-        volume: vesicle.reduced.volume_at(vbar),
-    };
+    let targets = Targets::at(&vesicle, vbar);
     let t = Instant::now();
     let start = solver.start_at(&ell.vertices);
     let result = solver.solve(start, targets);
@@ -304,11 +319,11 @@ pub fn fluid_branches(levels: &[u32], vbars: &[f64]) -> Result<Section> {
                 let state = fluid_state(level, aspect, vbar)?;
                 let reference_e = reference.as_ref().map(|a| a.energy);
                 let ref_cell = reference_e.map_or("—".to_string(), |e| format!("{e:.8}"));
-                let (v, r) = (&state.vesicle, state.vesicle.reduced);
+                let v = &state.vesicle;
                 match state.result {
                     Ok(eq) => {
-                        let e = r.energy(eq.energies.bending);
-                        let (gb, pb) = (r.tension(eq.state.tension), r.pressure(eq.state.pressure));
+                        let s = ReducedScalars::of(v, &eq.energies, &eq.state);
+                        let (e, gb, pb) = (s.bending, s.tension, s.pressure);
                         let err = reference_e.map_or(f64::NAN, |re| (e - re) / re);
                         writeln!(
                             md,

@@ -166,13 +166,15 @@
 //! from the flat cap at 1e-2); why was not investigated.
 
 use super::{Section, StudyError};
+use std::convert::Infallible;
 use std::fmt::Write;
 use std::time::Instant;
 use vesicle::error::Result;
 use vesicle::mesh::icosphere;
-use vesicle::model::Targets;
-use vesicle::model::{MembraneQuadrature, Parameters, Vesicle};
-use vesicle::solve::newton::{Equilibrium, NewtonSettings, NewtonSolver};
+use vesicle::model::{MembraneQuadrature, Parameters, ReducedScalars, Vesicle};
+use vesicle::model::{State, Targets};
+use vesicle::solve::march::{self, march, Anchoring, Attempt, Control, Course, Policy};
+use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver};
 use vesicle::stability::{Condition, Stability};
 
 /// The shape a case starts from.
@@ -211,11 +213,7 @@ impl StiffCase {
 #[derive(Clone, Debug)]
 pub struct Measured {
     pub eq: Equilibrium,
-    pub energy: f64,
-    pub bending: f64,
-    pub strain: f64,
-    pub tension: f64,
-    pub pressure: f64,
+    pub scalars: ReducedScalars,
     /// A_s/A_s0 − 1 (0 for a fluid).
     pub solid_area_error: f64,
     /// The solid's area is within the bound of the module doc.
@@ -231,7 +229,6 @@ pub struct Measured {
 impl Measured {
     /// Measures `eq` of `vesicle` and estimates its condition.
     fn of(vesicle: &Vesicle, eq: Equilibrium, tolerance: f64) -> Self {
-        let r = vesicle.reduced;
         let e = eq.energies;
         let solid_area_error = vesicle
             .solid
@@ -251,11 +248,7 @@ impl Measured {
             .map_err(StudyError::from)
             .and_then(|mut s| Ok(s.condition(&eq.state)?));
         Measured {
-            energy: r.energy(e.bending + e.strain),
-            bending: r.energy(e.bending),
-            strain: r.energy(e.strain),
-            tension: r.tension(eq.state.tension),
-            pressure: r.pressure(eq.state.pressure),
+            scalars: ReducedScalars::of(vesicle, &e, &eq.state),
             solid_area_error,
             solid_area_ok,
             condition,
@@ -269,11 +262,11 @@ impl Measured {
     /// estimate that succeeded is finite: otherwise the state is wrong, silently.
     pub fn sound(&self) -> bool {
         let numbers = [
-            self.energy,
-            self.bending,
-            self.strain,
-            self.tension,
-            self.pressure,
+            self.scalars.energy,
+            self.scalars.bending,
+            self.scalars.strain,
+            self.scalars.tension,
+            self.scalars.pressure,
             self.solid_area_error,
             self.eq.last.residual,
         ];
@@ -346,11 +339,7 @@ pub fn run_case(case: &StiffCase) -> Result<CaseOutcome> {
     let t = Instant::now();
     let mut solver = NewtonSolver::new(&vesicle, NewtonSettings::default())?;
     let start = solver.start_at(&vesicle.mesh.vertices);
-    let targets = Targets {
-        fluid_area: vesicle.fluid_area_target,
-        volume: vesicle.reduced.volume_at(case.vbar),
-    };
-    let solved = solver.solve(start, targets);
+    let solved = solver.solve(start, Targets::at(&vesicle, case.vbar));
     let wall_s = t.elapsed().as_secs_f64();
     let iterations = steps(solver.last_history());
     Ok(CaseOutcome {
@@ -377,12 +366,13 @@ pub struct SequenceStep {
 /// Composites on `level` solved in turn for each (parameters, v̄) of `sequence`: the
 /// first from the flat cap, each next one by a minimizing solve from the previous
 /// equilibrium (its control points, γ and P) on a vesicle built with the new
-/// parameters (same mesh and solid domain). Stops at the first failure.
+/// parameters (same mesh and solid domain): a march of one target on each vesicle,
+/// with a fresh anchor ([`march`]). Stops at the first failure.
 ///
-/// Not [`NewtonSolver::restart`], which keeps the previous final stabilization and
-/// solves in the stationary mode: from the roll at t̄ = 1e-2 to 3e-3 (level 3) it
-/// failed after 189 iterations (line search, relative residual 0.77), where the
-/// minimizing solve converges in 24.
+/// Not [`NewtonSolver::restart`] (the kept anchor, [`Anchoring::Kept`]), which keeps
+/// the previous final stabilization and solves in the stationary mode: from the roll
+/// at t̄ = 1e-2 to 3e-3 (level 3) it failed after 189 iterations (line search,
+/// relative residual 0.77), where the minimizing solve converges in 24.
 pub fn warm_sequence(
     level: u32,
     sequence: &[(Parameters, f64)],
@@ -391,33 +381,43 @@ pub fn warm_sequence(
     let sphere = icosphere(level)?;
     let settings = NewtonSettings {
         tolerance,
+        mode: Mode::Minimize,
         ..NewtonSettings::default()
     };
+    let policy = Policy::single(Attempt::new(Anchoring::Fresh, None));
     let mut done = Vec::new();
-    let mut previous: Option<Equilibrium> = None;
+    let mut previous: Option<State> = None;
     for &(parameters, vbar) in sequence {
         let vesicle = Vesicle::new(&sphere, parameters)?;
-        let targets = Targets {
-            fluid_area: vesicle.fluid_area_target,
-            volume: vesicle.reduced.volume_at(vbar),
-        };
         let t = Instant::now();
         let mut solver = NewtonSolver::new(&vesicle, settings)?;
-        let start = match &previous {
+        let start = match previous.take() {
             None => solver.start_at(&vesicle.mesh.vertices),
-            Some(eq) => eq.state.clone(),
+            Some(state) => state,
         };
-        let solved = solver.solve(start, targets);
+        let course = Course::Given {
+            from: march::Start {
+                state: start,
+                anchor: None,
+            },
+            targets: vec![vbar],
+        };
+        let marched = march(&mut solver, course, &policy, |_| {
+            Ok::<_, Infallible>(Control::Continue)
+        });
         let wall_s = t.elapsed().as_secs_f64();
         let iterations = steps(solver.last_history());
+        let solved = marched.map_err(StudyError::from).map(|m| {
+            m.last
+                .expect("a march of one target that succeeded reached it")
+                .eq
+        });
+        previous = solved.as_ref().ok().map(|eq| eq.state.clone());
         let failed = solved.is_err();
-        previous = solved.as_ref().ok().cloned();
         done.push(SequenceStep {
             parameters,
             vbar,
-            result: solved
-                .map(|eq| Measured::of(&vesicle, eq, tolerance))
-                .map_err(StudyError::from),
+            result: solved.map(|eq| Measured::of(&vesicle, eq, tolerance)),
             iterations,
             wall_s,
         });
@@ -569,10 +569,10 @@ fn case_row(md: &mut String, label: &str, level: u32, vbar: f64, outcome: &CaseO
                 outcome.iterations,
                 m.eq.last.residual,
                 m.eq.n_neg,
-                m.energy,
-                m.strain / m.energy,
-                m.tension,
-                m.pressure,
+                m.scalars.energy,
+                m.scalars.strain / m.scalars.energy,
+                m.scalars.tension,
+                m.scalars.pressure,
                 m.solid_area_error,
                 m.kappa_cell(),
                 m.extremes_cell(),
@@ -658,10 +658,10 @@ pub fn stiff_cases(level: u32) -> Result<Section> {
                         s.parameters.tbar,
                         if m.sound() { "" } else { " — CHECK FAILED" },
                         s.iterations,
-                        m.energy,
-                        m.bending,
-                        m.strain,
-                        m.strain / m.energy,
+                        m.scalars.energy,
+                        m.scalars.bending,
+                        m.scalars.strain,
+                        m.scalars.strain / m.scalars.energy,
                         m.eq.n_neg,
                         m.kappa_cell(),
                         m.extremes_cell(),
@@ -693,10 +693,10 @@ pub fn stiff_cases(level: u32) -> Result<Section> {
                 "\nFrom t̄ = {:.0e} to {:.0e}: Ē {:+.3e} (relative {:+.2e}), E_strain/E from {:.2e} to {:.2e}.",
                 first.0,
                 last.0,
-                last.1.energy - first.1.energy,
-                last.1.energy / first.1.energy - 1.0,
-                first.1.strain / first.1.energy,
-                last.1.strain / last.1.energy
+                last.1.scalars.energy - first.1.scalars.energy,
+                last.1.scalars.energy / first.1.scalars.energy - 1.0,
+                first.1.scalars.strain / first.1.scalars.energy,
+                last.1.scalars.strain / last.1.scalars.energy
             )
             .ok();
         }
@@ -735,7 +735,11 @@ mod tests {
         assert!(outcome.solid_faces > 0 && outcome.iterations > 0);
         assert!((outcome.young - 1e4).abs() < 1e-6 * 1e4, "Y R²/B_f = β/t̄²");
         assert!(m.eq.last.residual < 1e-10);
-        assert!(m.energy.is_finite() && m.energy > 1.0, "Ē = {}", m.energy);
+        assert!(
+            m.scalars.energy.is_finite() && m.scalars.energy > 1.0,
+            "Ē = {}",
+            m.scalars.energy
+        );
         let k = m.condition.as_ref().expect("a condition estimate");
         assert!(k.kappa.is_finite() && k.kappa > 1.0, "{k:?}");
         assert!(k.largest > 1e3 * k.smallest.abs(), "{k:?}");
@@ -764,9 +768,9 @@ mod tests {
                 Ok(m) => println!(
                     "{:.0e} {:.6} {:.6} {:.3e} {} {} {:?} {:.1}",
                     s.parameters.tbar,
-                    m.energy,
-                    m.bending,
-                    m.strain,
+                    m.scalars.energy,
+                    m.scalars.bending,
+                    m.scalars.strain,
                     m.eq.n_neg,
                     s.iterations,
                     m.condition.as_ref().map(|c| (c.smallest, c.largest)),

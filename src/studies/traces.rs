@@ -17,15 +17,14 @@
 //! the prolate stable all along, the oblate's branch point found with n_neg 2 → 0,
 //! and the crossing within `CROSSING_TOLERANCE` of the reference's.
 
-use super::Section;
+use super::{Section, StudyError};
 use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 use vesicle::analysis::crossing::{self, Branch as CrossingBranch, BranchState};
 use vesicle::error::Result;
 use vesicle::mesh::icosphere;
-use vesicle::model::Targets;
-use vesicle::model::{Parameters, Vesicle};
+use vesicle::model::{Parameters, ReducedScalars, Targets, Vesicle};
 use vesicle::numerics::continuation::{Flow, Settings, Sign, SpecialPoint};
 use vesicle::render::plot::{BranchPoint, Figure, PointKind, Series, SpecialPoint as Marker};
 use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
@@ -55,7 +54,7 @@ struct Traced {
     folds: usize,
     rejected: usize,
     wall_s: f64,
-    failure: Option<String>,
+    failure: Option<StudyError>,
 }
 
 fn trace_branch(level: u32, aspect: f64, vbar_end: f64) -> Result<Traced> {
@@ -67,12 +66,8 @@ fn trace_branch(level: u32, aspect: f64, vbar_end: f64) -> Result<Traced> {
     };
     let mut solver = NewtonSolver::new(&vesicle, settings)?;
     let start = solver.start_at(&ellipsoid.vertices);
-    let r = vesicle.reduced;
     let vbar0 = 0.97;
-    let targets = Targets {
-        fluid_area: vesicle.fluid_area_target,
-        volume: r.volume_at(vbar0),
-    };
+    let targets = Targets::at(&vesicle, vbar0);
     let t0 = Instant::now();
     let start = match solver.solve(start, targets) {
         Ok(eq) => eq,
@@ -83,7 +78,7 @@ fn trace_branch(level: u32, aspect: f64, vbar_end: f64) -> Result<Traced> {
                 folds: 0,
                 rejected: 0,
                 wall_s: t0.elapsed().as_secs_f64(),
-                failure: Some(format!("start: {}", f.error)),
+                failure: Some(StudyError::from(f).in_stage("start")),
             })
         }
     };
@@ -108,11 +103,12 @@ fn trace_branch(level: u32, aspect: f64, vbar_end: f64) -> Result<Traced> {
         true,
         |s: &TracedState<'_>| {
             let eq = s.equilibrium;
+            let scalars = ReducedScalars::of(&vesicle, &eq.energies, &eq.state);
             rows.push(Row {
                 vbar: s.vbar,
-                energy: r.energy(eq.energies.bending + eq.energies.strain),
-                tension: r.tension(eq.state.tension),
-                pressure: r.pressure(eq.state.pressure),
+                energy: scalars.energy,
+                tension: scalars.tension,
+                pressure: scalars.pressure,
                 n_neg: eq.n_neg,
                 iterations: s.iterations,
                 step_s: last.elapsed().as_secs_f64(),
@@ -138,7 +134,7 @@ fn trace_branch(level: u32, aspect: f64, vbar_end: f64) -> Result<Traced> {
             folds: 0,
             rejected: 0,
             wall_s,
-            failure: Some(e.to_string()),
+            failure: Some(StudyError::from(e)),
         },
     })
 }

@@ -31,7 +31,7 @@ use super::{
     append_row, get_attr, get_opt, points, put, put_points, read_state_core, set_attr,
     write_state_core, At, Result, RunFile, RunFileError, RunWriter, Scalar, SPECIAL_POINTS,
 };
-use crate::model::{State, Vesicle};
+use crate::model::{ReducedScalars, State, Vesicle};
 use crate::numerics::continuation::{NullVector, SpecialKind, SpecialPoint};
 use crate::solve::newton::Anchor;
 use hdf5_metno as h5;
@@ -119,9 +119,7 @@ impl SpecialPointRecord {
         state_before: usize,
     ) -> Self {
         let state = State::from_unknowns(&point.u);
-        let e = vesicle.energies(&state.x);
-        let r = &vesicle.reduced;
-        let tension = r.tension(state.tension);
+        let r = ReducedScalars::of(vesicle, &vesicle.energies(&state.x), &state);
         SpecialPointRecord {
             scalars: SpecialScalars {
                 kind: match point.kind {
@@ -131,12 +129,12 @@ impl SpecialPointRecord {
                 step: point.step,
                 state_before,
                 vbar: point.lambda,
-                energy: r.energy(e.bending + e.strain),
-                bending: r.energy(e.bending),
-                strain: r.energy(e.strain),
-                tension,
-                strain_tension: vesicle.parameters.strain_tension(tension),
-                pressure: r.pressure(state.pressure),
+                energy: r.energy,
+                bending: r.bending,
+                strain: r.strain,
+                tension: r.tension,
+                strain_tension: r.strain_tension,
+                pressure: r.pressure,
                 n_neg_before: point.n_neg_before,
                 n_neg_after: point.n_neg_after,
                 located: point.located,
