@@ -1,5 +1,5 @@
 //! The physical saddle escape of `Mode::Minimize` (module doc of
-//! vesicle::solve::newton, step 3): from an axisymmetric saddle with an unstable
+//! vesicle::solve::newton, step 4): from an axisymmetric saddle with an unstable
 //! m = 2 pair the minimizer moves along the pair, solves again and returns a stable
 //! state of lower energy; `Mode::Stationary` and exact restarts still return the
 //! saddle (continuation follows unstable branches).
@@ -110,7 +110,7 @@ fn stationary_mode_and_restarts_still_return_the_oblate_saddle() {
     };
     let (v, saddle) = fluid_to(3, 0.6, 0.9, stationary);
     assert_eq!(saddle.n_neg, 2);
-    assert_eq!(saddle.physical_escapes, 0);
+    assert_eq!((saddle.physical_escapes, saddle.escapes), (0, 0));
     // An exact restart, even with the minimizer's settings, is its own solution.
     let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
     let targets = Targets {

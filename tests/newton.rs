@@ -69,11 +69,13 @@ fn fluid_to(level: u32, aspect: f64, vbar: f64) -> (Vesicle, Equilibrium) {
     states::fluid_to(level, aspect, vbar, NewtonSettings::default())
 }
 
-/// The flat-cap composite solved by steps 1–2 of the minimizer, or with the saddle
-/// escape (step 3) if `escapes` is given.
-fn composite(tbar: f64, escapes: usize) -> (Vesicle, Equilibrium) {
+/// The flat-cap composite solved by steps 1–3 of the minimizer: the physical escape
+/// (step 4) is tested in tests/escape.rs; after it the θ = 1e-4 level of these
+/// states does not converge (module doc), which is not what these tests are about.
+fn composite(tbar: f64, max_escapes: usize) -> (Vesicle, Equilibrium) {
     let settings = NewtonSettings {
-        max_physical_escapes: escapes,
+        max_escapes,
+        max_physical_escapes: 0,
         ..NewtonSettings::default()
     };
     states::composite(3, tbar, settings)
@@ -144,14 +146,14 @@ fn composite_from_the_flat_cap_converges_at_tbar_1e_2() {
 #[test]
 fn composite_from_the_flat_cap_converges_at_tbar_1e_1_through_its_saddle() {
     // At t̄ = 0.1 the axisymmetric flat-cap equilibrium is a saddle
-    // (tests/stability.rs): the saddle escape (step 3) leaves it along its unstable
-    // modes and the minimizer ends at a stable state.
+    // (tests/stability.rs): the stabilized escape (step 3, on here) leaves it along
+    // negative curvature and the minimizer ends at a stable state.
     let (v, eq) = composite(1e-1, 3);
     assert_converged(&eq);
     assert!(
-        eq.physical_escapes >= 1 && eq.stable(),
+        eq.escapes >= 1 && eq.stable(),
         "{} {}",
-        eq.physical_escapes,
+        eq.escapes,
         eq.n_neg
     );
     let solid = v.solid.as_ref().unwrap().reference_area;

@@ -323,11 +323,12 @@ fn the_axisymmetric_composite_saddle_is_unstable() {
     // to the axisymmetric equilibrium, a saddle with a pair of unstable modes; the
     // minimizer leaves it and ends at a stable state (asserted in tests/newton.rs).
     let saddle_only = NewtonSettings {
+        max_escapes: 0,
         max_physical_escapes: 0,
         ..NewtonSettings::default()
     };
     let (v, saddle) = composite(3, 0.1, saddle_only);
-    assert_eq!(saddle.physical_escapes, 0);
+    assert_eq!((saddle.escapes, saddle.physical_escapes), (0, 0));
     assert_eq!(saddle.n_neg, 2);
     let mut stability = Stability::new(&v).unwrap();
     let s = stability.lowest(&saddle.state, 3, None).unwrap();

@@ -888,6 +888,7 @@ fn single_report(
         vesicle.reduced.energy(eq.stabilization_energy),
     )?;
     report.put("anchor_levels", eq.anchor_levels)?;
+    report.put("escapes", eq.escapes)?;
     report.put("physical_escapes", eq.physical_escapes)?;
     report.put(
         "escape_failure",

@@ -304,10 +304,10 @@ impl StateScalars {
         out
     }
 
-    /// Whether `name` is one of the standard scalars (those of [`StateScalars::named`]).
-    pub fn is_standard(name: &str) -> bool {
-        const SOLVE: [&str; 7] = [
-            "vbar_target",
+    /// Names of the standard scalars (those of [`StateScalars::named`]): v̄'s target,
+    /// the [`ReducedScalars`], then what the solve reports.
+    pub const NAMES: [&'static str; 14] = {
+        const SOLVE: [&str; 6] = [
             "n_neg",
             "stable",
             "iterations",
@@ -315,8 +315,19 @@ impl StateScalars {
             "fluid_area",
             "solid_area_fraction",
         ];
-        ReducedScalars::NAMES.contains(&name) || SOLVE.contains(&name)
-    }
+        let mut names = ["vbar_target"; 14];
+        let mut i = 0;
+        while i < ReducedScalars::NAMES.len() {
+            names[1 + i] = ReducedScalars::NAMES[i];
+            i += 1;
+        }
+        let mut j = 0;
+        while j < SOLVE.len() {
+            names[1 + ReducedScalars::NAMES.len() + j] = SOLVE[j];
+            j += 1;
+        }
+        names
+    };
 
     /// Rebuilds the scalars from a lookup by name.
     fn from_lookup(mut get: impl FnMut(&str) -> Result<Option<Scalar>>) -> Result<Self> {
@@ -1247,7 +1258,10 @@ impl RunFile {
         })?;
         let extra_scalars = names
             .iter()
-            .filter(|n| !StateScalars::is_standard(n) && !STATE_MULTIPLIERS.contains(&n.as_str()))
+            .filter(|n| {
+                !StateScalars::NAMES.contains(&n.as_str())
+                    && !STATE_MULTIPLIERS.contains(&n.as_str())
+            })
             .map(|n| Ok((n.clone(), get_scalar(&g, n).at(p, &what)?)))
             .collect::<Result<Vec<_>>>()?;
         let field = |name: &str| -> Result<Vec<f64>> { Ok(self.field(k, name)?.data) };

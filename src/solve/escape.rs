@@ -1,30 +1,39 @@
-//! Leaving a saddle: the escape of the minimizing Newton solve (step 3 of
-//! [`super::newton`]).
+//! Leaving a saddle: the two escapes of the minimizing Newton solve (steps 3 and 4
+//! of [`super::newton`]).
 //!
-//! After the stabilization levels converge, the physical count n_neg of
-//! [`crate::stability`] decides. If it is positive, the lowest min(n_neg, 2)
-//! eigenpairs (normal displacement on fluid vertices, full on solid ones,
-//! M-orthonormal; the curvature of the Lagrangian along u is uᵀ∇²L u = λ) are the
-//! descent directions — both members of an O(2) pair, whose combinations descend
-//! equally to second order; the better of the two is taken, so the mesh's own
-//! splitting picks the orientation. From the new point all levels run again with a
-//! fresh anchor (the penalty then does not resist the descent). A new equilibrium
-//! whose E is not below the saddle's, a line search without descent, or a failed
-//! solve ends the escapes (`escape_failure`), and the saddle is returned as the
-//! equilibrium it is.
+//! - *On the stabilized Hessian* (step 3, `max_escapes`, off by default): at a
+//!   converged saddle the direction of most negative curvature of the stabilized K
+//!   on the constraint manifold is estimated by inverse iteration with K + δM (δ
+//!   from inertia control, so the iterates converge to the lowest mode of the pencil
+//!   (K, M)), each iterate projected on C v = 0 by the KKT solve with zero
+//!   constraint residual. It sees only what the stabilized count sees, and the
+//!   descent that follows keeps the anchor of the start, which resists a large
+//!   change of shape; step 4 replaces it by default. It stays because it is not
+//!   superseded everywhere: from the flat cap at t̄ = 0.1 (level 3) it ends with all
+//!   stabilization levels converged, while after step 4's escape the θ = 1e-4 level
+//!   fails and the state of the larger θ is returned (validation/NEWTON.md).
+//! - *Physical* (step 4, `max_physical_escapes`): after the stabilization levels
+//!   converge, the physical count n_neg of [`crate::stability`] decides. If it is
+//!   positive, the lowest min(n_neg, 2) eigenpairs (normal displacement on fluid
+//!   vertices, full on solid ones, M-orthonormal; the curvature of the Lagrangian
+//!   along u is uᵀ∇²L u = λ) are the descent directions — both members of an O(2)
+//!   pair, whose combinations descend equally to second order; the better of the
+//!   two is taken, so the mesh's own splitting picks the orientation. From the new
+//!   point all levels run again with a fresh anchor (the penalty then does not
+//!   resist the descent). A new equilibrium whose E is not below the saddle's, a
+//!   line search without descent, or a failed solve ends the escapes
+//!   (`escape_failure`), and the saddle is returned as the equilibrium it is.
 //!
-//! The line search ([`NewtonSolver::descend`]): ±εd for each direction d, the
-//! largest control-point displacement starting at `escape_length` R and halving
+//! Both use one line search ([`NewtonSolver::descend`]): ±εd for each direction d,
+//! the largest control-point displacement starting at `escape_length` R and halving
 //! (ten times), each trial put back on A_f = A_f0, V = V0 by Gauss–Newton; the first
 //! length at which some trial lowers the Lagrangian by a tenth of its model ½ε²dᵀKd
-//! is taken, with the trial of lowest Lagrangian. (An escape along the stabilized
-//! Hessian's negative curvature inside each level, found by inverse iteration, was
-//! removed: it sees the fluid's tangential near-zero modes as well, and the descent
-//! that followed kept the start's anchor, which resists a large change of shape.)
+//! is taken, with the trial of lowest Lagrangian.
 
 use super::newton::{Equilibrium, Iteration, NewtonSolver, SolveError, Timings};
 use super::stabilization::Stabilization;
 use crate::model::{State, Targets};
+use crate::numerics::random::SplitMix;
 use nalgebra::Vector3;
 use std::time::Instant;
 
@@ -97,7 +106,48 @@ impl NewtonSolver<'_> {
         Ok(Some(after))
     }
 
-    /// The line search of the escape (module doc): the new state and its largest
+    /// The direction of most negative curvature of the loaded, stabilized K on the
+    /// constraint manifold (module doc, step 3); `None` when its Rayleigh quotient is
+    /// not negative.
+    pub(super) fn stabilized_descent(
+        &mut self,
+        stab: &Stabilization,
+        timings: &mut Timings,
+    ) -> Option<Descent> {
+        let f = self.correct_inertia(stab, 0.0, timings).ok()?;
+        let t = Instant::now();
+        let n = 3 * self.vesicle.n_vertices();
+        let mut rng = SplitMix(0x005e_ede5_ca9e);
+        let mut v: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let mut column = vec![0.0; n + 2];
+        for _ in 0..12 {
+            // (K + δM) w = M v on C w = 0: the KKT solve with zero constraint rows.
+            for (k, (out, vk)) in column[..n].iter_mut().zip(&v).enumerate() {
+                *out = stab.mass[k / 3] * vk;
+            }
+            column[n] = 0.0;
+            column[n + 1] = 0.0;
+            self.kkt.solve(&f, &mut column, 1).ok()?;
+            v.copy_from_slice(&column[..n]);
+            let norm = v
+                .iter()
+                .enumerate()
+                .map(|(k, a)| stab.mass[k / 3] * a * a)
+                .sum::<f64>()
+                .sqrt();
+            v.iter_mut().for_each(|a| *a /= norm);
+        }
+        let mut kv = vec![0.0; n];
+        self.kkt.hessian_product(&v, &mut kv);
+        let curvature: f64 = v.iter().zip(&kv).map(|(a, b)| a * b).sum();
+        timings.solve_s += t.elapsed().as_secs_f64();
+        (curvature < 0.0).then(|| Descent {
+            direction: v.chunks(3).map(Vector3::from_column_slice).collect(),
+            curvature,
+        })
+    }
+
+    /// The line search of both escapes (module doc): the new state and its largest
     /// displacement over R, `None` when no trial lowers the Lagrangian (with the
     /// state's multipliers and the stabilization `stab`).
     pub(super) fn descend(

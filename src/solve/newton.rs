@@ -41,8 +41,12 @@
 //!    decrease of φ ∝ r² drowns in the round-off of E near the solution — one that
 //!    lowers the residual merit `(‖r + ∇S‖/s₀)² + ĉ_A² + ĉ_V²`. Full steps are then
 //!    taken and convergence is quadratic.
-//! 3. *Saddle escape* (`max_physical_escapes`): after the levels converge, if the
-//!    physical count n_neg of [`crate::stability`] is positive, the state is
+//! 3. *Saddle escape on the stabilized Hessian* (`max_escapes`, off by default):
+//!    at a saddle of small residual the direction of most negative curvature on the
+//!    constraint manifold is found by inverse iteration with K + δM and the state is
+//!    moved along it ([`super::escape`]).
+//! 4. *Physical saddle escape* (`max_physical_escapes`): after the levels converge,
+//!    if the physical count n_neg of [`crate::stability`] is positive, the state is
 //!    moved along the lowest physical unstable modes and the levels run again from a
 //!    fresh anchor there ([`super::escape`]).
 //!
@@ -70,7 +74,8 @@
 //! [`crate::stability`] (normal displacements of the fluid, rigid motions deflated);
 //! the count of the stabilized K, which includes the fluid's tangential near-zero
 //! modes, stays available as `stabilized_n_neg` (that of the last factored iterate:
-//! a converged iterate takes no step and is not factored again).
+//! a converged iterate takes no step and is not factored again, unless a saddle
+//! escape of step 3 may start there).
 //!
 //! Measurements of these choices (iteration counts, failures of the alternatives)
 //! are in validation/NEWTON.md.
@@ -115,15 +120,18 @@ pub struct NewtonSettings {
     pub min_shift: f64,
     /// Largest inertia shift before the solve gives up.
     pub max_shift: f64,
+    /// Escapes along negative curvature of the stabilized Hessian allowed per anchored
+    /// solve (module doc, step 3; off by default: step 4 is the better escape in
+    /// general, see [`super::escape`] for where this one is still needed).
+    pub max_escapes: usize,
     /// Escapes along the physical unstable modes allowed per solve in
-    /// [`Mode::Minimize`], each followed by a full solve (module doc, step 3).
+    /// [`Mode::Minimize`], each followed by a full solve (module doc, step 4).
     pub max_physical_escapes: usize,
     /// First trial displacement of an escape: its largest control-point
     /// displacement, relative to R (halved until the Lagrangian decreases).
     pub escape_length: f64,
-    /// Relative residual below which a shifted step may also be accepted on the
-    /// residual merit, so that a saddle the minimizer cannot leave still converges
-    /// (and is reported with its n_neg).
+    /// Relative residual below which a state with `n_neg > 0` is treated as a saddle
+    /// to escape from.
     pub escape_residual: f64,
 }
 
@@ -138,6 +146,7 @@ impl Default for NewtonSettings {
             mode: Mode::Minimize,
             min_shift: 1e-8,
             max_shift: 1e6,
+            max_escapes: 0,
             max_physical_escapes: 3,
             escape_length: 0.02,
             escape_residual: 1e-6,
@@ -205,8 +214,11 @@ pub struct Equilibrium {
     pub stabilization_energy: f64,
     /// Number of anchored solves (stabilization levels) of the final solve.
     pub anchor_levels: usize,
+    /// Saddle escapes on the stabilized Hessian taken by the final solve (module doc,
+    /// step 3).
+    pub escapes: usize,
     /// Escapes along physical unstable modes, each followed by a new solve (module
-    /// doc, step 3); the solves before the last one are in `history`.
+    /// doc, step 4); the solves before the last one are in `history`.
     pub physical_escapes: usize,
     /// Why the physical escape stopped with `n_neg > 0` before its budget, if it did
     /// (the returned state is then the unstable equilibrium it started from).
@@ -408,7 +420,7 @@ impl<'a> NewtonSolver<'a> {
 
     /// The anchored solves of [`Self::anchored_levels`]; in [`Mode::Minimize`] from a
     /// fresh anchor (not a restart), followed by up to `max_physical_escapes` escapes
-    /// along the physical unstable modes, each with a new solve (module doc, step 3).
+    /// along the physical unstable modes, each with a new solve (module doc, step 4).
     pub(super) fn levels(
         &mut self,
         start: State,
@@ -459,6 +471,7 @@ impl<'a> NewtonSolver<'a> {
         let mut state = start;
         let mut best: Option<Equilibrium> = None;
         let mut levels = 0;
+        let mut escapes = 0;
         loop {
             let mode = if levels == 0 && restored.is_none() {
                 self.settings.mode
@@ -477,7 +490,9 @@ impl<'a> NewtonSolver<'a> {
             match level {
                 Ok(mut eq) => {
                     levels += 1;
+                    escapes += eq.escapes;
                     eq.anchor_levels = levels;
+                    eq.escapes = escapes;
                     let done = eq.last.tangential_residual < self.settings.tolerance
                         || theta <= self.settings.min_tangential_stiffness * (1.0 + 1e-12);
                     state = eq.state.clone();
@@ -521,6 +536,7 @@ impl<'a> NewtonSolver<'a> {
         let mut stab: Option<Stabilization> = anchor.map(|a| self.kkt.restored(a));
         let mut shift_memory = 0.0;
         let mut rho: f64 = 0.0;
+        let mut escapes = 0;
         // (hessian_negative, reduced_negative) of the last unshifted factorization.
         let mut last_counts: Option<(usize, usize)> = None;
         for iteration in 0..=self.settings.max_iterations {
@@ -550,13 +566,22 @@ impl<'a> NewtonSolver<'a> {
             let converged = record.residual < self.settings.tolerance || stagnant;
             // A converged state takes no step, so it is not factored again: its
             // stabilized counts are those of the last factored iterate of this solve,
-            // one (quadratically convergent) step before. It is factored only when
-            // nothing was yet.
-            if let (true, Some((hessian_negative, reduced_negative))) = (converged, last_counts) {
+            // one (quadratically convergent) step before. It is factored when nothing
+            // was yet, or when a saddle escape may start from it.
+            let may_escape = minimize && escapes < self.settings.max_escapes;
+            if let (true, false, Some((hessian_negative, reduced_negative))) =
+                (converged, may_escape, last_counts)
+            {
                 record.hessian_negative = hessian_negative;
                 record.reduced_negative = reduced_negative;
                 history.push(record);
-                return Ok(self.converged_equilibrium(state, record, &stab_now, reduced_negative));
+                return Ok(self.converged_equilibrium(
+                    state,
+                    record,
+                    &stab_now,
+                    reduced_negative,
+                    escapes,
+                ));
             }
             // The unshifted factorization first: its inertia is the state's stability.
             let mut factored = match self.kkt.factor(&stab_now, 0.0, timings) {
@@ -569,6 +594,30 @@ impl<'a> NewtonSolver<'a> {
                 record.reduced_negative = f.reduced_negative;
                 last_counts = Some((f.inertia.negative, f.reduced_negative));
             }
+            // Near a saddle (small residual, indefinite reduced Hessian) the shifted
+            // steps only converge linearly to it when the gradient has no component
+            // along the negative modes (as for an axisymmetric shape and its m = 2
+            // modes): leave it along negative curvature (step 3).
+            let near_saddle = minimize
+                && record.residual < self.settings.escape_residual
+                && factored.is_some_and(|f| f.reduced_negative > 0)
+                && escapes < self.settings.max_escapes;
+            if near_saddle {
+                let escaped = self
+                    .stabilized_descent(&stab_now, timings)
+                    .and_then(|d| self.descend(&state, &targets, &stab_now, &[d], timings));
+                if let Some((next, length)) = escaped {
+                    history.push(Iteration {
+                        step_length: length,
+                        escape: true,
+                        ..record
+                    });
+                    escapes += 1;
+                    state = next;
+                    stab = Some(stab_now);
+                    continue;
+                }
+            }
             if converged {
                 let Some(f) = factored else {
                     let source = FactorError::ZeroPivot { index: 0 };
@@ -580,6 +629,7 @@ impl<'a> NewtonSolver<'a> {
                     record,
                     &stab_now,
                     f.reduced_negative,
+                    escapes,
                 ));
             }
             if iteration == self.settings.max_iterations {
@@ -683,6 +733,7 @@ impl<'a> NewtonSolver<'a> {
                         record,
                         &stab_now,
                         f.reduced_negative,
+                        escapes,
                     ));
                 }
                 return Err(if any_finite {
@@ -735,6 +786,7 @@ impl<'a> NewtonSolver<'a> {
         record: Iteration,
         stab_now: &Stabilization,
         n_neg: usize,
+        escapes: usize,
     ) -> Equilibrium {
         Equilibrium {
             energies: self.kkt.energies(),
@@ -746,6 +798,7 @@ impl<'a> NewtonSolver<'a> {
             n_neg,
             stabilized_n_neg: n_neg,
             anchor_levels: 0,
+            escapes,
             physical_escapes: 0,
             escape_failure: None,
             smaller_theta_failure: None,
@@ -794,6 +847,7 @@ impl<'a> NewtonSolver<'a> {
             n_neg,
             stabilized_n_neg,
             anchor_levels: 1,
+            escapes: 0,
             physical_escapes: 0,
             escape_failure: None,
             smaller_theta_failure: None,

@@ -11,7 +11,7 @@
 //!   level is solved as [`super::composite_states`] solves it (from the flat cap,
 //!   minimizing: the minimizer converges first to the axisymmetric saddle, n_neg = 2,
 //!   and escapes it to the stable, roll-like quasi-prolate, [`vesicle::solve::newton`]
-//!   step 3); every finer level is its coarser neighbour refined
+//!   step 4); every finer level is its coarser neighbour refined
 //!   ([`Vesicle::refined`]) and solved from the coarser equilibrium, subdivided. So
 //!   the solid's rim and reference are those labelled on the coarsest level at every
 //!   level: the levels discretize one continuous problem, and the differences are
