@@ -5,8 +5,12 @@
 
 mod common;
 
-use common::campaign::{collect, count, ok, plan, scratch_dir, states, status, write_campaign};
+use common::campaign::{
+    collect, count, ok, plan, running_trace_states, scratch_dir, state_bits, states, status,
+    write_campaign, StateBits,
+};
 use common::cli::{arg, fails_with, stderr, vesicle};
+use std::os::unix::process::ExitStatusExt as _;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -121,26 +125,32 @@ fn bad_campaign_files_fail_naming_key_and_line_with_nothing_written() {
 }
 
 /// The run files of a campaign directory's traces and how many states each holds.
-fn trace_states(dir: &std::path::Path) -> Vec<(String, usize)> {
+fn trace_states(dir: &std::path::Path) -> Vec<(std::path::PathBuf, usize)> {
     let mut out = Vec::new();
     for entry in std::fs::read_dir(dir.join("jobs")).unwrap() {
         let run = entry.unwrap().path().join("deflate/run.h5");
         if let Ok(r) = vesicle::io::run_file::RunFile::open(&run) {
-            out.push((run.display().to_string(), r.n_states()));
+            out.push((run, r.n_states()));
         }
     }
+    out.sort();
     out
 }
 
 #[test]
-#[ignore = "unverified: its trigger opens the run file of a running trace, which fails while the trace writes it; to be fixed (watch the job log) before it runs in CI"]
 fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phase_diagram() {
     let folder = scratch_dir("campaign-local");
-    let file = write_campaign(&folder, "{ from = 0.05, to = 0.1, count = 2 }", "0.86");
+    let file = write_campaign(&folder, "{ from = 0.05, to = 0.1, count = 2 }", "0.9");
     let dir = folder.join("run");
     plan(&file, &dir);
+    let traces: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("jobs"))
+        .unwrap()
+        .map(|e| e.unwrap().path().join("deflate"))
+        .collect();
+    assert_eq!(traces.len(), 2);
 
-    // Start with two processes, kill the whole process group once a trace has states.
+    // Start with two processes; kill the whole process group with SIGKILL once a
+    // trace has stored three states (its job log says so).
     let mut child = {
         use std::os::unix::process::CommandExt;
         Command::new(env!("CARGO_BIN_EXE_vesicle"))
@@ -152,27 +162,34 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
             .unwrap()
     };
     let start = Instant::now();
-    let killed_with = loop {
-        let traced = trace_states(&dir);
-        if traced.iter().any(|(_, n)| *n >= 3) {
-            break traced;
+    loop {
+        if traces
+            .iter()
+            .any(|t| running_trace_states(t).is_some_and(|n| n >= 3))
+        {
+            break;
         }
         assert!(
             start.elapsed() < Duration::from_secs(120),
-            "no trace got going"
+            "no trace got going: {}",
+            status(&dir)
         );
         assert!(
             child.try_wait().unwrap().is_none(),
-            "the campaign ended before it could be killed"
+            "the campaign ended before it could be killed: {}",
+            status(&dir)
         );
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let pgid = child.id() as i32;
-    Command::new("kill")
-        .args(["-9", &format!("-{pgid}")])
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // `--` so that the negative number is the process group, not an option.
+    let group = format!("-{}", child.id());
+    let killed = Command::new("kill")
+        .args(["-s", "KILL", "--", &group])
         .status()
         .unwrap();
-    child.wait().unwrap();
+    assert!(killed.success());
+    let ended = child.wait().unwrap();
+    assert_eq!(ended.signal(), Some(9), "the campaign was killed: {ended}");
     let before = status(&dir);
     assert!(count(&before, "done") < 6, "{before}");
     assert!(
@@ -180,14 +197,24 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
         "an interrupted job shows as failed: {before}"
     );
 
-    // The states stored before the kill, to check none is lost or changed.
-    let kept: Vec<(String, Vec<f64>)> = killed_with
-        .iter()
+    // The kill landed mid-trace: a trace's run file holds states but is not complete.
+    // Its states, to check after the rerun that none is lost or changed.
+    let kept: Vec<(std::path::PathBuf, Vec<StateBits>)> = trace_states(&dir)
+        .into_iter()
+        .filter(|(run, _)| {
+            !vesicle::io::run_file::RunFile::open(run)
+                .unwrap()
+                .is_complete()
+        })
         .map(|(run, _)| {
-            let r = vesicle::io::run_file::RunFile::open(std::path::Path::new(run)).unwrap();
-            (run.clone(), r.branch_column("vbar").unwrap())
+            let bits = state_bits(&run);
+            (run, bits)
         })
         .collect();
+    assert!(
+        kept.iter().any(|(_, s)| s.len() >= 3),
+        "no interrupted trace holds the states seen before the kill: {before}"
+    );
 
     let out = vesicle(&["campaign", "run", arg(&dir), "--jobs", "2"]);
     let err = stderr(&out);
@@ -202,17 +229,25 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
     );
     let after = status(&dir);
     assert_eq!(count(&after, "done"), 6, "{after}");
-    for (run, vbars) in &kept {
-        let r = vesicle::io::run_file::RunFile::open(std::path::Path::new(run)).unwrap();
+    for (run, bits) in &kept {
+        let r = vesicle::io::run_file::RunFile::open(run).unwrap();
         assert!(r.is_complete());
-        let now = r.branch_column("vbar").unwrap();
-        assert!(now.len() >= vbars.len());
-        assert_eq!(
-            &now[..vbars.len()],
-            &vbars[..],
-            "{run}: a stored state changed"
+        let now = state_bits(run);
+        assert!(
+            now.len() > bits.len(),
+            "{}: the rerun added no state ({} before the kill)",
+            run.display(),
+            bits.len()
         );
-        assert!(*now.last().unwrap() <= 0.86, "{run} reaches its end");
+        for (k, (a, b)) in bits.iter().zip(&now).enumerate() {
+            assert!(a == b, "{}: state {k} changed on the rerun", run.display());
+        }
+        let vbar = r.branch_column("vbar").unwrap();
+        assert!(
+            *vbar.last().unwrap() <= 0.9,
+            "{} reaches its end",
+            run.display()
+        );
     }
 
     // Every state of every run is in the table, each trace state with its class.
@@ -254,7 +289,44 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
     ]);
     let summary: serde_json::Value =
         serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
-    assert_eq!(summary["rows"].as_array().unwrap().len(), 2, "{summary}");
-    assert!(!summary["classes"].as_array().unwrap().is_empty());
+    // Its rows are the t̄⁻¹ of the grid points with stable classified states (at
+    // t̄ = 0.05 every traced state here has n_neg = 2), its classes theirs.
+    let header: Vec<&str> = table.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let (tbar, stable, class) = (col("tbar"), col("stable"), col("class"));
+    let mut rows: Vec<f64> = Vec::new();
+    let mut classes: Vec<String> = Vec::new();
+    for c in table
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+    {
+        if c[0] == "state" && c[stable] == "1" && !c[class].is_empty() {
+            let y = 1.0 / c[tbar].parse::<f64>().unwrap();
+            if !rows.contains(&y) {
+                rows.push(y);
+            }
+            if !classes.contains(&c[class].to_string()) {
+                classes.push(c[class].to_string());
+            }
+        }
+    }
+    rows.sort_by(f64::total_cmp);
+    assert!(!rows.is_empty(), "no stable classified state: {table}");
+    let drawn: Vec<f64> = summary["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|y| y.as_f64().unwrap())
+        .collect();
+    assert_eq!(drawn, rows, "{summary}");
+    let drawn = summary["classes"].as_array().unwrap();
+    assert!(!drawn.is_empty(), "{summary}");
+    assert!(
+        drawn
+            .iter()
+            .all(|c| classes.iter().any(|k| k == c.as_str().unwrap())),
+        "{summary}: classes of stable states {classes:?}"
+    );
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
 }

@@ -9,9 +9,10 @@
 mod common;
 
 use common::campaign::{
-    collect, count, ok, physics_columns, plan, scratch_dir, status, write_campaign,
+    collect, count, ok, physics_columns, plan, running_trace_states, scratch_dir, state_bits,
+    status, write_campaign,
 };
-use common::cli::arg;
+use common::cli::{arg, stderr};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -19,18 +20,27 @@ use vesicle::campaign::slurm::find_program;
 
 /// Slurm is here (else the reason to skip, or a panic under CI).
 fn slurm_available() -> bool {
-    let up = find_program("sbatch").is_some()
-        && Command::new("sinfo")
-            .arg("-h")
-            .output()
-            .is_ok_and(|o| o.status.success());
-    if !up {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("CI=true but no running Slurm (sbatch/sinfo): .ci/run starts one with .ci/slurm-start");
+    let why = if find_program("sbatch").is_none() {
+        Some("sbatch is not on PATH (.ci/setup installs slurm-wlm)".to_string())
+    } else {
+        match Command::new("sinfo").arg("-h").output() {
+            Ok(o) if o.status.success() => None,
+            Ok(o) => Some(format!(
+                "sinfo cannot reach a controller (SLURM_CONF={}; .ci/slurm-start starts one): {}",
+                std::env::var("SLURM_CONF").unwrap_or_default(),
+                String::from_utf8_lossy(&o.stderr).trim()
+            )),
+            Err(e) => Some(format!("sinfo does not run: {e}")),
         }
-        eprintln!("skipping: no Slurm here (sbatch/sinfo missing or no controller); .ci/slurm-start starts one");
+    };
+    let Some(why) = why else {
+        return true;
+    };
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but no Slurm to submit to: {why}");
     }
-    up
+    eprintln!("skipping the Slurm campaign test: {why}");
+    false
 }
 
 /// Cancels every Slurm job of a campaign directory (also when a test fails).
@@ -64,7 +74,6 @@ fn wait_idle(dir: &Path, limit: Duration) {
 }
 
 #[test]
-#[ignore = "not yet run against the CI Slurm: .ci/run starts no Slurm until the campaign tests are verified (bash .ci/slurm-start, then run it with --ignored)"]
 fn a_submitted_campaign_collects_the_same_table_as_a_local_run() {
     if !slurm_available() {
         return;
@@ -105,11 +114,12 @@ fn a_submitted_campaign_collects_the_same_table_as_a_local_run() {
         3,
         "one array per level: {summary}"
     );
-    Command::new(env!("CARGO_BIN_EXE_vesicle"))
+    let run = Command::new(env!("CARGO_BIN_EXE_vesicle"))
         .args(["campaign", "run", arg(&local), "--jobs", "1"])
         .env("RAYON_NUM_THREADS", "1")
-        .status()
+        .output()
         .unwrap();
+    assert!(run.status.success(), "{}", stderr(&run));
     wait_idle(&cluster, Duration::from_secs(240));
     let s = status(&cluster);
     assert_eq!(count(&s, "done"), 6, "{s}");
@@ -126,25 +136,24 @@ fn a_submitted_campaign_collects_the_same_table_as_a_local_run() {
 }
 
 #[test]
-#[ignore = "unverified: its trigger opens the run file of a running trace, which fails while the trace writes it; to be fixed (watch the job log) before it runs in CI"]
 fn a_cancelled_array_task_is_finished_by_resubmit_with_nothing_lost() {
     if !slurm_available() {
         return;
     }
     let folder = scratch_dir("slurm-cancel");
-    let file = write_campaign(&folder, "[0.05]", "0.85");
+    let file = write_campaign(&folder, "[0.05]", "0.88");
     let dir = folder.join("cluster");
     plan(&file, &dir);
     let _cancel = Cancel(&dir);
     ok(&["campaign", "submit", arg(&dir)]);
-    // Cancel the trace's task once it has stored a few states.
-    let run = dir.join("jobs/phi0.15_tbar0.05/deflate/run.h5");
+    // Cancel the trace's task once it has stored three states (its job log says so).
+    let job = dir.join("jobs/phi0.15_tbar0.05/deflate");
+    let run = job.join("run.h5");
     let start = Instant::now();
     let task = loop {
-        let states = vesicle::io::run_file::RunFile::open(&run).map_or(0, |r| r.n_states());
         let slurm = vesicle::campaign::slurm::slurm_states(&dir);
         if let Some((state, id)) = slurm.get("phi0.15_tbar0.05/deflate") {
-            if state == "RUNNING" && states >= 3 {
+            if state == "RUNNING" && running_trace_states(&job).is_some_and(|n| n >= 3) {
                 break id.clone();
             }
         }
@@ -153,16 +162,19 @@ fn a_cancelled_array_task_is_finished_by_resubmit_with_nothing_lost() {
             "the trace task never ran: {}",
             status(&dir)
         );
-        std::thread::sleep(Duration::from_millis(100));
+        std::thread::sleep(Duration::from_millis(20));
     };
     Command::new("scancel").arg(&task).status().unwrap();
     wait_idle(&dir, Duration::from_secs(60));
     let s = status(&dir);
     assert_eq!(count(&s, "failed"), 1, "{s}");
-    let kept = vesicle::io::run_file::RunFile::open(&run)
+    assert_eq!(count(&s, "done"), 1, "only the start solve finished: {s}");
+    // The cancel landed mid-trace: states stored, the run not complete.
+    assert!(!vesicle::io::run_file::RunFile::open(&run)
         .unwrap()
-        .branch_column("vbar")
-        .unwrap();
+        .is_complete());
+    let kept = state_bits(&run);
+    assert!(kept.len() >= 3, "{} states before the cancel", kept.len());
 
     ok(&["campaign", "resubmit", arg(&dir), "--failed"]);
     wait_idle(&dir, Duration::from_secs(180));
@@ -170,13 +182,15 @@ fn a_cancelled_array_task_is_finished_by_resubmit_with_nothing_lost() {
     assert_eq!(count(&s, "done"), 3, "{s}");
     let r = vesicle::io::run_file::RunFile::open(&run).unwrap();
     assert!(r.is_complete());
-    let now = r.branch_column("vbar").unwrap();
-    assert_eq!(
-        &now[..kept.len()],
-        &kept[..],
-        "a state stored before the cancel changed"
+    let now = state_bits(&run);
+    assert!(
+        now.len() > kept.len(),
+        "the resubmitted trace added no state"
     );
-    assert!(*now.last().unwrap() <= 0.85);
+    for (k, (a, b)) in kept.iter().zip(&now).enumerate() {
+        assert!(a == b, "state {k}, stored before the cancel, changed");
+    }
+    assert!(*r.branch_column("vbar").unwrap().last().unwrap() <= 0.88);
     let log = std::fs::read_to_string(dir.join("jobs/phi0.15_tbar0.05/deflate/log")).unwrap();
     assert!(log.contains("campaign: resuming:"), "{log}");
     let table = collect(&dir, &folder.join("table.csv"));

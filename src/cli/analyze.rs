@@ -9,8 +9,9 @@
 //! profile (spectra at four radii, the rim curvature profile, the crumple ring).
 //!
 //! `--store` writes every feature into the run file as the group `/analysis/NNNNNN`
-//! (NNNNNN the state, docs/hdf5-layout.md) with [`annotate`]: copied, written and
-//! renamed, never edited in place, and only for a run marked complete. The group is
+//! (NNNNNN the state, docs/hdf5-layout.md) with [`annotate`] (`--all`: every state's
+//! group in one [`annotate_groups`]): copied, written and renamed, never edited in
+//! place, and only for a run marked complete. The group is
 //! beside `/states`, not inside a state, because a state's members are its per-vertex
 //! arrays (read as such by `RunFile::field`) and its attributes feed the branch table,
 //! which demands every later state to carry them.
@@ -23,7 +24,7 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use vesicle::analysis::{analyze, Analysis, AnalysisError};
 use vesicle::error::Result;
-use vesicle::io::run_file::{annotate, Annotation, Array, RunFile, Scalar};
+use vesicle::io::run_file::{annotate, annotate_groups, Annotation, Array, RunFile, Scalar};
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
@@ -168,9 +169,11 @@ fn run_all(args: &AnalyzeArgs) -> Result<Report> {
     }
     drop(run);
     if args.store {
-        for (k, _, a) in &analyses {
-            annotate(&args.run, &analysis_group(*k), &annotation(a))?;
-        }
+        let groups: Vec<(String, Annotation)> = analyses
+            .iter()
+            .map(|(k, _, a)| (analysis_group(*k), annotation(a)))
+            .collect();
+        annotate_groups(&args.run, &groups)?;
     }
     #[derive(serde::Serialize)]
     struct Row {

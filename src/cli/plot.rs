@@ -128,9 +128,10 @@ pub struct PlotArgs {
     width: u32,
     #[arg(long, value_name = "PX", default_value_t = 600)]
     height: u32,
-    /// The PNG to write.
-    #[arg(short = 'o', long = "out", value_name = "PNG")]
-    out: PathBuf,
+    /// The PNG to write. (An `Option` only so that `plot phase`, which has its own,
+    /// parses: a required plain field would be demanded with the subcommand too.)
+    #[arg(short = 'o', long = "out", value_name = "PNG", required = true)]
+    out: Option<PathBuf>,
     /// Replace the output file if it exists.
     #[arg(long)]
     force: bool,
@@ -233,7 +234,11 @@ pub fn run(args: &PlotArgs) -> Result<Report> {
     if let Some(PlotCommand::Phase(phase)) = &args.phase {
         return super::phase::run(phase);
     }
-    check_overwrite(&args.out, args.force, &args.runs)?;
+    let out = args.out.as_deref().ok_or(Error::Missing {
+        field: "--out",
+        how: "-o PNG, the image to write",
+    })?;
+    check_overwrite(out, args.force, &args.runs)?;
     let (x, y) = (Quantity::from(args.x), args.y);
     let reference = match &args.relative_to {
         None => None,
@@ -304,7 +309,7 @@ pub fn run(args: &PlotArgs) -> Result<Report> {
             Figure::special,
         );
     }
-    figure.save(&args.out)?;
+    figure.save(out)?;
 
     let mut report = Report::new(format!(
         "branch diagram of {} against {} from {} run file(s)",
@@ -312,7 +317,7 @@ pub fn run(args: &PlotArgs) -> Result<Report> {
         x.column(),
         args.runs.len()
     ));
-    report.put("out", shown(&args.out))?;
+    report.put("out", shown(out))?;
     report.put("x", x.column())?;
     report.put("y", y.column())?;
     report.put("series", series)?;

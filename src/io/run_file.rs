@@ -1451,15 +1451,23 @@ pub struct Annotation {
 }
 
 /// Adds (or replaces) the group `group` (a path such as `analysis/000003`; parents
-/// are created) holding `annotation` to the finished run file at `path`.
+/// are created) holding `annotation` to the finished run file at `path`: the one-group
+/// case of [`annotate_groups`].
+pub fn annotate(path: &Path, group: &str, annotation: &Annotation) -> crate::io::Result<()> {
+    annotate_groups(path, &[(group.to_string(), annotation.clone())])
+}
+
+/// Adds (or replaces) every `(group, annotation)` of `groups` to the finished run file
+/// at `path` in one rewrite.
 ///
 /// The file is never modified in place: HDF5 cannot make a write atomic, and a kill
 /// during one could leave the run unreadable. The run is copied to a temporary file
-/// beside it, the group is written into the copy, and the copy is renamed over the
-/// original, so a reader sees the old file or the new one, never a mixture. A run not
-/// marked complete is refused: a writer may still be appending to it, and the rename
-/// would cut it off.
-pub fn annotate(path: &Path, group: &str, annotation: &Annotation) -> crate::io::Result<()> {
+/// beside it, all groups are written into the copy, and the copy is renamed over the
+/// original, so a reader sees the old file or the new one with every group, never a
+/// mixture; one copy for all groups keeps annotating a long run linear in its size. A
+/// run not marked complete is refused: a writer may still be appending to it, and the
+/// rename would cut it off.
+pub fn annotate_groups(path: &Path, groups: &[(String, Annotation)]) -> crate::io::Result<()> {
     let run = RunFile::open(path)?;
     let shown = run.path().to_string();
     if !run.is_complete() {
@@ -1473,7 +1481,7 @@ pub fn annotate(path: &Path, group: &str, annotation: &Annotation) -> crate::io:
     let temp = temporary_beside(path).map_err(io_error)?;
     let result = std::fs::copy(path, &temp)
         .map_err(io_error)
-        .and_then(|_| write_annotation(&temp, &shown, group, annotation))
+        .and_then(|_| write_annotations(&temp, &shown, groups))
         .and_then(|()| std::fs::rename(&temp, path).map_err(io_error));
     if result.is_err() {
         let _ = std::fs::remove_file(&temp);
@@ -1481,42 +1489,44 @@ pub fn annotate(path: &Path, group: &str, annotation: &Annotation) -> crate::io:
     result
 }
 
-fn write_annotation(
+fn write_annotations(
     temp: &Path,
     shown: &str,
-    group: &str,
-    annotation: &Annotation,
+    groups: &[(String, Annotation)],
 ) -> crate::io::Result<()> {
-    let what = format!("write /{group}");
-    let file = h5::File::open_rw(temp).at(shown, &what)?;
-    (|| -> h5::Result<()> {
-        let mut parent = file.group("/")?;
-        let parts: Vec<&str> = group.split('/').filter(|s| !s.is_empty()).collect();
-        let (leaf, parents) = parts
-            .split_last()
-            .ok_or_else(|| h5::Error::from("empty group name"))?;
-        for part in parents {
-            parent = match parent.group(part) {
-                Ok(g) => g,
-                Err(_) => parent.create_group(part)?,
-            };
-        }
-        if parent.link_exists(leaf) {
-            parent.unlink(leaf)?;
-        }
-        let g = parent.create_group(leaf)?;
-        for (name, value) in &annotation.scalars {
-            set_scalar(&g, name, *value)?;
-        }
-        for (name, value) in &annotation.strings {
-            set_str(&g, name, value)?;
-        }
-        for a in &annotation.arrays {
-            put(&g, &a.name, &a.shape, &a.data)?;
-        }
-        file.flush()
-    })()
-    .at(shown, &what)?;
+    let file = h5::File::open_rw(temp).at(shown, "open for annotation")?;
+    for (group, annotation) in groups {
+        write_annotation(&file, group, annotation).at(shown, &format!("write /{group}"))?;
+    }
+    file.flush().at(shown, "flush")?;
+    Ok(())
+}
+
+fn write_annotation(file: &h5::File, group: &str, annotation: &Annotation) -> h5::Result<()> {
+    let mut parent = file.group("/")?;
+    let parts: Vec<&str> = group.split('/').filter(|s| !s.is_empty()).collect();
+    let (leaf, parents) = parts
+        .split_last()
+        .ok_or_else(|| h5::Error::from("empty group name"))?;
+    for part in parents {
+        parent = match parent.group(part) {
+            Ok(g) => g,
+            Err(_) => parent.create_group(part)?,
+        };
+    }
+    if parent.link_exists(leaf) {
+        parent.unlink(leaf)?;
+    }
+    let g = parent.create_group(leaf)?;
+    for (name, value) in &annotation.scalars {
+        set_scalar(&g, name, *value)?;
+    }
+    for (name, value) in &annotation.strings {
+        set_str(&g, name, value)?;
+    }
+    for a in &annotation.arrays {
+        put(&g, &a.name, &a.shape, &a.data)?;
+    }
     Ok(())
 }
 

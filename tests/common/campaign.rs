@@ -97,3 +97,46 @@ pub fn states(table: &str) -> Vec<(String, String, String, String)> {
         })
         .collect()
 }
+
+/// How many states the trace of a running job has stored so far (`None` while the job
+/// is not running): the trace writes a `state K: step ...` line to the job's log after
+/// each stored and flushed state. The log, not the run file, is watched because the
+/// run file is being written in place.
+pub fn running_trace_states(job_dir: &Path) -> Option<usize> {
+    if !job_dir.join("running.json").exists() {
+        return None;
+    }
+    let log = std::fs::read_to_string(job_dir.join("log")).ok()?;
+    // Only this attempt's lines: the log is appended across attempts.
+    let attempt = log
+        .rfind("campaign: running:")
+        .into_iter()
+        .chain(log.rfind("campaign: resuming:"))
+        .max()?;
+    Some(
+        log[attempt..]
+            .lines()
+            .filter(|l| l.starts_with("state ") && l.contains(": step "))
+            .count(),
+    )
+}
+
+/// A stored state as bits: v̄, γ, P and every control point coordinate, so two reads
+/// compare bit for bit.
+pub type StateBits = Vec<u64>;
+
+/// Every stored state of a run file as bits ([`StateBits`]).
+pub fn state_bits(run: &Path) -> Vec<StateBits> {
+    let r = vesicle::io::run_file::RunFile::open(run)
+        .unwrap_or_else(|e| panic!("{}: {e}", run.display()));
+    (0..r.n_states())
+        .map(|k| {
+            let s = r.state(k).unwrap();
+            [s.scalars.vbar, s.state.tension, s.state.pressure]
+                .into_iter()
+                .chain(s.state.x.iter().flat_map(|p| [p.x, p.y, p.z]))
+                .map(f64::to_bits)
+                .collect()
+        })
+        .collect()
+}
