@@ -330,3 +330,49 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
     );
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
 }
+
+#[test]
+fn the_shipped_example_campaign_plans_its_nine_jobs() {
+    let dir = scratch_dir("campaign-example").join("tbar-phase");
+    let file = common::cli::shipped("campaigns/tbar-phase.toml");
+    let out = ok(&["campaign", "plan", arg(&file), "-o", arg(&dir), "--json"]);
+    let summary: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    let added: Vec<&str> = summary["added"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j.as_str().unwrap())
+        .collect();
+    assert_eq!(added.len(), 9, "{summary}");
+    for point in [
+        "phi0.15_tbar0.01",
+        "phi0.15_tbar0.0316227766017",
+        "phi0.15_tbar0.1",
+    ] {
+        for step in ["start", "deflate", "shapes"] {
+            let job = format!("{point}/{step}");
+            assert!(added.contains(&job.as_str()), "{job} not in {summary}");
+        }
+    }
+    // The start solve is the scene's (its level-3 mesh and flat-cap start) at the
+    // point's parameters.
+    let job: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("jobs/phi0.15_tbar0.01/start/job.json")).unwrap(),
+    )
+    .unwrap();
+    let command: Vec<&str> = job["command"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_str().unwrap())
+        .collect();
+    let after = |flag: &str| command[command.iter().position(|a| *a == flag).unwrap() + 1];
+    assert_eq!(command[0], "solve", "{command:?}");
+    assert!(
+        after("--scene").ends_with("meshes/scenes/composite.toml"),
+        "{command:?}"
+    );
+    assert_eq!(after("--tbar"), "0.01", "{command:?}");
+    assert_eq!(after("--solid-fraction"), "0.15", "{command:?}");
+}
