@@ -46,24 +46,29 @@ pub struct PhaseMap {
     pub classes: Vec<String>,
 }
 
+/// A transition line: the classes below and above it and its points (x, y) in row
+/// order.
+pub type PhaseLine = (String, String, Vec<(f64, f64)>);
+
 impl PhaseMap {
-    /// Transitions joined into lines: (below, above, points (x, y) in row order).
-    pub fn lines(&self) -> Vec<(String, String, Vec<(f64, f64)>)> {
-        let mut lines: Vec<(String, String, Vec<(f64, f64)>, usize)> = Vec::new();
+    /// Transitions joined into lines ([`PhaseLine`]).
+    pub fn lines(&self) -> Vec<PhaseLine> {
+        // Each line with the last row it reached.
+        let mut lines: Vec<(PhaseLine, usize)> = Vec::new();
         for t in &self.transitions {
             let y = self.rows[t.row];
             match lines
                 .iter_mut()
-                .find(|l| l.0 == t.below && l.1 == t.above && l.3 + 1 == t.row)
+                .find(|(l, last)| l.0 == t.below && l.1 == t.above && last + 1 == t.row)
             {
-                Some(l) => {
+                Some((l, last)) => {
                     l.2.push((t.x, y));
-                    l.3 = t.row;
+                    *last = t.row;
                 }
-                None => lines.push((t.below.clone(), t.above.clone(), vec![(t.x, y)], t.row)),
+                None => lines.push(((t.below.clone(), t.above.clone(), vec![(t.x, y)]), t.row)),
             }
         }
-        lines.into_iter().map(|(a, b, p, _)| (a, b, p)).collect()
+        lines.into_iter().map(|(l, _)| l).collect()
     }
 }
 
