@@ -199,19 +199,33 @@ fn analyze_a_solved_composite_and_store_the_features() {
     let run = composite_run("analyze-composite.h5");
     let s = json(&["analyze", arg(&run), "--json"]);
     assert!(CLASSES.contains(&s["class"].as_str().unwrap()), "{s}");
-    for field in [
-        "margin",
-        "mean_abs_h_r",
-        "mean_abs_k_r2",
-        "strain_fraction",
-        "turning_angle",
-        "wrinkle_length_over_w",
-        "max_wrinkle_slope",
-        "max_nonaxisymmetry",
-        "rim_median_kappa_r",
-        "crumple_max_k_w2",
+    // The scene's state (Φ = 0.15, t̄ = 1e-2, v̄ = 0.95, level 3) is the roll the
+    // minimizer reaches from the flat cap. Its features, measured by `vesicle solve
+    // --scene meshes/scenes/composite.toml -o run.h5` and `vesicle analyze run.h5
+    // --json`, are pinned to 1e-3 relative (they are smooth functionals of a state
+    // converged to 1e-10, reproducible to ~1 ulp; a wrong feature is off by far more):
+    // another equilibrium, or a changed feature, fails here.
+    assert_eq!(s["class"], "roll", "{s}");
+    assert_eq!(s["wrinkle_length_over_w"], 0.0, "{s}");
+    assert_eq!(s["crumples"], 0, "{s}");
+    for (field, measured) in [
+        ("margin", 0.298_746_5),
+        ("solid_radius_over_r", 0.774_596_7),
+        ("mean_abs_h_r", 0.695_398_2),
+        ("mean_abs_k_r2", 0.325_416_9),
+        ("strain_fraction", 0.004_005_622),
+        ("turning_angle", 1.690_526),
+        ("bend_direction", 0.299_043_8),
+        ("max_wrinkle_slope", 0.020_649_06),
+        ("max_nonaxisymmetry", 0.117_828_5),
+        ("rim_median_kappa_r", 1.465_237),
+        ("crumple_max_k_w2", 0.928_904_8),
     ] {
-        number(&s, field);
+        let got = number(&s, field);
+        assert!(
+            (got / measured - 1.0).abs() < 1e-3,
+            "{field} = {got}, measured {measured}"
+        );
     }
     // The analysis's E_strain/E is that of the energies the solve stored.
     let stored = RunFile::open(&run).unwrap().state(0).unwrap().scalars;
@@ -242,7 +256,17 @@ fn analyze_a_solved_composite_and_store_the_features() {
     };
     // The same analysis run twice: equal to round-off (the sampling's parallel sums
     // are not bitwise reproducible across runs; measured 1 ulp).
-    for name in ["margin", "turning_angle"] {
+    for name in [
+        "margin",
+        "mean_abs_h_r",
+        "mean_abs_k_r2",
+        "strain_fraction",
+        "turning_angle",
+        "max_wrinkle_slope",
+        "max_nonaxisymmetry",
+        "rim_median_kappa_r",
+        "crumple_max_k_w2",
+    ] {
         let (stored, shown) = (scalar(name), number(&s, name));
         assert!(
             (stored - shown).abs() <= 1e-12 * shown.abs().max(1.0),

@@ -279,3 +279,157 @@ fn corners_reach_the_limit_positions() {
         }
     }
 }
+
+// ------------------------------------------------------------------ Loop's rules, pinned
+
+/// Loop's vertex weight β_n = (1/n)(5/8 − (3/8 + ¼ cos 2π/n)²) at valences 3–8,
+/// written out by hand (exact forms where cos 2π/n is a radical, else 20-digit
+/// decimals from mpmath), with the limit weight χ_n = 1/(n + 3/(8β_n)) and Loop's
+/// subdominant eigenvalue λ_n = 3/8 + ¼ cos 2π/n: (n, β_n, χ_n, λ_n).
+fn loop_table() -> [(usize, f64, f64, f64); 6] {
+    let (s2, s5) = (2f64.sqrt(), 5f64.sqrt());
+    [
+        (3, 3.0 / 16.0, 1.0 / 5.0, 1.0 / 4.0),
+        (4, 31.0 / 256.0, 31.0 / 220.0, 3.0 / 8.0),
+        (
+            5,
+            (13.0 - s5) / 128.0,
+            0.105_715_654_625_119_43,
+            (5.0 + s5) / 16.0,
+        ),
+        (6, 1.0 / 16.0, 1.0 / 12.0, 1.0 / 2.0),
+        (
+            7,
+            0.049_024_920_191_088_898,
+            0.068_263_248_271_239_583,
+            0.530_872_450_464_683_38,
+        ),
+        (
+            8,
+            (29.0 - 6.0 * s2) / 512.0,
+            0.057_606_560_422_829_481,
+            (3.0 + s2) / 8.0,
+        ),
+    ]
+}
+
+#[test]
+fn vertex_and_limit_weights_are_loops_at_valences_3_to_8() {
+    use vesicle::subdivision::rules::{limit_weight, vertex_weight};
+    for (n, beta, chi, _) in loop_table() {
+        // Measured (`cargo test --release --test basis -- --nocapture`, temporary
+        // print): equal, or 6.9e-18 apart (valence 8); 1e-16 is a few ulps of β and χ.
+        assert!(
+            (vertex_weight(n) - beta).abs() < 1e-16,
+            "β_{n} = {}",
+            vertex_weight(n)
+        );
+        assert!(
+            (limit_weight(n) - chi).abs() < 1e-16,
+            "χ_{n} = {}",
+            limit_weight(n)
+        );
+    }
+}
+
+/// A closed bipyramid over an n-gon: vertex 0 (the top apex) has valence n, its
+/// one-ring is 1..=n in counter-clockwise order, n + 1 is the bottom apex.
+fn bipyramid(n: usize) -> TriMesh {
+    let mut vertices = vec![Vector3::new(0.0, 0.0, 1.0)];
+    for i in 0..n {
+        let t = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+        vertices.push(Vector3::new(t.cos(), t.sin(), 0.0));
+    }
+    vertices.push(Vector3::new(0.0, 0.0, -1.0));
+    let ring = |i: usize| (1 + i % n) as u32;
+    let bottom = (n + 1) as u32;
+    let faces = (0..n)
+        .flat_map(|i| [[0, ring(i), ring(i + 1)], [bottom, ring(i + 1), ring(i)]])
+        .collect();
+    TriMesh::new(vertices, faces).expect("a bipyramid is a closed manifold")
+}
+
+/// The (n+1)×(n+1) matrix S of one step of the code's global Loop subdivision
+/// restricted to the one-ring of a valence-n vertex: rows are the new vertex point
+/// and the edge points of its n edges, columns the old vertex and its ring. Built
+/// column by column by subdividing unit data.
+fn one_ring_subdivision_matrix(n: usize) -> nalgebra::DMatrix<f64> {
+    let mesh = bipyramid(n);
+    let mut edges: Vec<(u32, u32)> = mesh
+        .faces
+        .iter()
+        .flat_map(|f| (0..3).map(move |k| (f[k].min(f[(k + 1) % 3]), f[k].max(f[(k + 1) % 3]))))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    // The edge point of the k-th sorted edge is vertex n_vertices + k (refine's numbering).
+    let edge_point = |i: u32| mesh.n_vertices() + edges.binary_search(&(0, i)).unwrap();
+    let mut s = nalgebra::DMatrix::zeros(n + 1, n + 1);
+    for col in 0..=n {
+        let unit: Vec<Vector3<f64>> = (0..mesh.n_vertices())
+            .map(|v| Vector3::new(f64::from(u8::from(v == col)), 0.0, 0.0))
+            .collect();
+        let fine = loop_subdivide(&mesh.with_vertices(unit)).unwrap().vertices;
+        s[(0, col)] = fine[0].x;
+        for i in 1..=n {
+            s[(i, col)] = fine[edge_point(i as u32)].x;
+        }
+    }
+    s
+}
+
+/// Loop's eigen-analysis of the one-ring matrix: eigenvalues 1, then the double
+/// subdominant λ_n = 3/8 + ¼ cos 2π/n, the other Fourier modes 3/8 + ¼ cos 2πk/n,
+/// and the second rotation-invariant mode 5/8 − nβ_n, which Loop's β makes equal to
+/// λ_n² (the condition for a tangent-plane-continuous, non-degenerate limit). The
+/// left eigenvector of eigenvalue 1 is the limit mask (1 − nχ_n, χ_n, …, χ_n).
+#[test]
+fn one_ring_subdivision_matrix_has_loops_spectrum_at_valences_3_to_8() {
+    for (n, _, chi, lambda) in loop_table() {
+        let s = one_ring_subdivision_matrix(n);
+        let mut computed: Vec<f64> = s
+            .clone()
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| {
+                assert!(z.im.abs() < 1e-14, "valence {n}: complex eigenvalue {z}");
+                z.re
+            })
+            .collect();
+        computed.sort_by(|a, b| b.total_cmp(a));
+        let mut expected: Vec<f64> = (1..n)
+            .map(|k| 0.375 + 0.25 * (2.0 * std::f64::consts::PI * k as f64 / n as f64).cos())
+            .chain([1.0, lambda * lambda])
+            .collect();
+        expected.sort_by(|a, b| b.total_cmp(a));
+        // Measured as above (valences 3–8): largest difference 2.7e-15 (valence 6),
+        // subdominant pair within 1.2e-15, its gap to the next ≥ 0.177, imaginary parts
+        // 0, 5/8 − nβ − λ² ≤ 2.8e-17, limit-mask residual ≤ 1.1e-16. Tolerances 4-10x.
+        let worst = computed
+            .iter()
+            .zip(&expected)
+            .map(|(c, e)| (c - e).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-14, "valence {n}: {computed:?} vs {expected:?}");
+        // 1 is simple and the subdominant λ_n double, strictly above the rest.
+        assert!((computed[1] - lambda).abs() < 1e-14 && (computed[2] - lambda).abs() < 1e-14);
+        assert!(computed[0] - computed[1] > 0.4 && computed[2] - computed[3] > 0.1);
+        // Loop's condition, through the rotation-invariant vector (a, b, …, b) that
+        // S maps to itself: 5/8 − nβ = λ_n².
+        // On the span of e₀ and the ring's constant S is [[S₀₀, ΣS₀ⱼ], [S₁₀, ΣS₁ⱼ]]
+        // (rows sum to 1), whose eigenvalues are 1 and its trace minus 1.
+        let mu = s[(0, 0)] + (1..=n).map(|j| s[(1, j)]).sum::<f64>() - 1.0;
+        assert!(
+            (mu - lambda * lambda).abs() < 2e-16,
+            "valence {n}: 5/8 − nβ = {mu}"
+        );
+        // The limit mask is the left eigenvector of eigenvalue 1.
+        let mut mask = nalgebra::DVector::from_element(n + 1, chi);
+        mask[0] = 1.0 - n as f64 * chi;
+        let residual = (s.transpose() * &mask - &mask).amax();
+        assert!(
+            residual < 5e-16,
+            "valence {n}: limit mask residual {residual:e}"
+        );
+    }
+}

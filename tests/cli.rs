@@ -103,12 +103,15 @@ fn geometry_of_the_level_4_icosphere_is_a_sphere() {
     let g = json(&["geometry", "--mesh", "meshes/icosphere-4.off", "--json"]);
     assert_eq!(g["vertices"], 2562);
     assert_eq!(g["faces"], 5120);
-    assert!((number(&g, "gauss_bonnet") - 1.0).abs() < 1e-6, "{g}");
-    assert!((number(&g, "reduced_volume") - 1.0).abs() < 1e-4, "{g}");
+    // Tolerances sit 4-6x over the values measured by
+    // `vesicle geometry --mesh meshes/icosphere-4.off --json`: Gauss-Bonnet 2.6e-9,
+    // reduced volume 1.6e-6, bending integral 5.0e-4, area deficit 2.9e-3.
+    assert!((number(&g, "gauss_bonnet") - 1.0).abs() < 1e-8, "{g}");
+    assert!((number(&g, "reduced_volume") - 1.0).abs() < 1e-5, "{g}");
     assert!((number(&g, "bending_integral") - 1.0).abs() < 2e-3, "{g}");
     // The limit surface lies just inside the unit control sphere.
-    let area = number(&g, "area");
-    assert!(area < 4.0 * std::f64::consts::PI && area > 12.4, "{g}");
+    let deficit = 1.0 - number(&g, "area") / (4.0 * std::f64::consts::PI);
+    assert!(deficit > 0.0 && deficit < 1e-2, "{g}");
     assert!(number(&g, "wall_s") >= 0.0);
     assert!(number(&g["quality"], "min_angle_deg") > 50.0, "{g}");
     assert!(g.get("solid_area_fraction").is_none(), "{g}");
@@ -124,8 +127,11 @@ fn geometry_of_the_flat_cap_has_the_requested_solid_fraction() {
         "0.15",
         "--json",
     ]);
+    // Tolerances sit 5-6x over the values measured by `vesicle geometry --mesh
+    // meshes/icosphere-4.off --solid-fraction 0.15 --json`: solid fraction off by 1.1e-3,
+    // the reference disc by 1.9e-3, Gauss-Bonnet by 7.9e-5.
     assert!(
-        (number(&g, "solid_area_fraction") - 0.15).abs() < 0.03,
+        (number(&g, "solid_area_fraction") - 0.15).abs() < 5e-3,
         "{g}"
     );
     // The flat disc of the reference has radius sin θ_c: area 4πΦ'(1 − Φ') with
@@ -133,13 +139,13 @@ fn geometry_of_the_flat_cap_has_the_requested_solid_fraction() {
     let cap = 0.15 / 0.85;
     let disc = 4.0 * std::f64::consts::PI * cap * (1.0 - cap);
     assert!(
-        (number(&g, "reference_solid_area") / disc - 1.0).abs() < 0.02,
+        (number(&g, "reference_solid_area") / disc - 1.0).abs() < 1e-2,
         "{g}"
     );
     // The cap of Φ' = Φ/(1 − Φ) labels 900 faces at level 4.
     assert_eq!(g["solid_faces"], 900);
     // Still a closed genus-0 C1 surface.
-    assert!((number(&g, "gauss_bonnet") - 1.0).abs() < 1e-3, "{g}");
+    assert!((number(&g, "gauss_bonnet") - 1.0).abs() < 5e-4, "{g}");
 }
 
 #[test]
@@ -196,12 +202,32 @@ fn energy_of_the_flat_cap_has_no_strain() {
         (number(&e, "energy") - number(&e, "bending")).abs() < 1e-12,
         "{e}"
     );
-    // The flat cap bends much more than a sphere (the rim), but not absurdly.
+    // The flat cap bends much more than a sphere (the rim). Both numbers are
+    // deterministic functions of the mesh (no solve), measured by `vesicle energy --mesh
+    // meshes/icosphere-4.off --solid-fraction 0.15 --tbar 1e-2 --json`: Ē = 3.5731022198,
+    // v̄ = 0.9503091867; pinned to 1e-8 relative (the parallel sums vary by ~1e-15).
     assert!(
-        number(&e, "bending") > 1.0 && number(&e, "bending") < 10.0,
+        (number(&e, "bending") / 3.573_102_219_8 - 1.0).abs() < 1e-8,
         "{e}"
     );
-    assert!(number(&e, "solid_area") > 0.0);
+    assert!(
+        (number(&e, "reduced_volume") / 0.950_309_186_7 - 1.0).abs() < 1e-8,
+        "{e}"
+    );
+    // At its reference the solid has its reference area (`vesicle geometry` of the
+    // same mesh reports it): 1.8297858763, equal to the last digit.
+    let g = json(&[
+        "geometry",
+        "--mesh",
+        "meshes/icosphere-4.off",
+        "--solid-fraction",
+        "0.15",
+        "--json",
+    ]);
+    assert!(
+        (number(&e, "solid_area") / number(&g, "reference_solid_area") - 1.0).abs() < 1e-14,
+        "{e} {g}"
+    );
 
     let p = &e["parameters"];
     assert_eq!(number(p, "solid_fraction"), 0.15);
@@ -220,10 +246,12 @@ fn energy_of_the_flat_cap_has_no_strain() {
 #[test]
 fn energy_of_a_fluid_sphere_is_one() {
     let e = json(&["energy", "--mesh", "meshes/icosphere-4.off", "--json"]);
+    // Measured by `vesicle energy --mesh meshes/icosphere-4.off --json`: Ē − 1 = 5.0e-4,
+    // v̄ − 1 = −1.6e-6; tolerances 4x and 6x over.
     assert!((number(&e, "energy") - 1.0).abs() < 2e-3, "{e}");
     assert_eq!(number(&e, "strain"), 0.0);
     assert_eq!(number(&e, "solid_area"), 0.0);
-    assert!((number(&e, "reduced_volume") - 1.0).abs() < 1e-4, "{e}");
+    assert!((number(&e, "reduced_volume") - 1.0).abs() < 1e-5, "{e}");
     assert!(e["parameters"]["solid_fraction"].is_null(), "{e}");
 }
 
@@ -400,8 +428,10 @@ fn a_solid_fraction_needs_a_unit_sphere_mesh() {
 #[test]
 fn derivative_check_of_the_assembled_terms() {
     // Pure fluid: every term has a non-zero value and gradient, so both checks are
-    // meaningful. Exact derivatives give 1e-8 to a few 1e-6 against central differences
-    // (the bending gradient nearly vanishes on a sphere), a wrong one O(1).
+    // meaningful. A wrong derivative gives O(1). Measured by `vesicle energy --mesh
+    // meshes/icosphere-3.off --check-derivatives --json`: gradient 1.2e-10, Hessian
+    // 8.5e-9 (bending); with `--solid-fraction 0.15`: gradient 9.8e-11, Hessian 9.0e-9,
+    // every term's gradient ≤ 9.8e-11. Tolerances 5x over the Hessian, 10x over the gradient.
     let e = json(&[
         "energy",
         "--mesh",
@@ -409,8 +439,8 @@ fn derivative_check_of_the_assembled_terms() {
         "--check-derivatives",
         "--json",
     ]);
-    assert!(number(&e, "gradient_rel_error") < 1e-4, "{e}");
-    assert!(number(&e, "hessian_rel_error") < 1e-4, "{e}");
+    assert!(number(&e, "gradient_rel_error") < 1e-9, "{e}");
+    assert!(number(&e, "hessian_rel_error") < 5e-8, "{e}");
     let names: Vec<&str> = e["per_term"]
         .as_array()
         .expect("per_term is a list")
@@ -431,9 +461,10 @@ fn derivative_check_of_the_assembled_terms() {
         "--check-derivatives",
         "--json",
     ]);
-    assert!(number(&e, "hessian_rel_error") < 1e-4, "{e}");
+    assert!(number(&e, "hessian_rel_error") < 5e-8, "{e}");
     for term in e["per_term"].as_array().expect("per_term is a list") {
-        assert!(number(term, "gradient_rel_error") < 1e-4, "{term}");
+        assert!(number(term, "gradient_rel_error") < 1e-9, "{term}");
+        assert!(number(term, "hessian_rel_error") < 5e-8, "{term}");
     }
     assert!(e["per_term"]
         .as_array()
@@ -465,9 +496,11 @@ fn solve_a_fluid_prolate_to_the_axisymmetric_reference() {
         .iter()
         .find(|(v, _, _)| *v == 0.9)
         .expect("v̄ = 0.9 is tabulated");
+    // Measured by `vesicle solve --mesh meshes/icosphere-3.off --vbar 0.9 --json`:
+    // Ē − Ē_ref = 1.29e-5 and |2γ̄ − P̄v̄|/|2γ̄| = 1.02e-5; tolerances 8x and 5x over.
     let energy = number(&s, "energy");
     assert!(
-        (energy - prolate[0]).abs() < 2e-3,
+        (energy - prolate[0]).abs() < 1e-4,
         "Ē = {energy} vs {}",
         prolate[0]
     );
@@ -475,7 +508,7 @@ fn solve_a_fluid_prolate_to_the_axisymmetric_reference() {
     let (gamma, pressure) = (number(&s, "tension"), number(&s, "pressure"));
     let identity = (2.0 * gamma - pressure * vbar).abs() / (2.0 * gamma).abs();
     assert!(
-        identity < 1e-2,
+        identity < 5e-5,
         "2γ̄ = {} vs P̄v̄ = {}",
         2.0 * gamma,
         pressure * vbar

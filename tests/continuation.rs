@@ -9,7 +9,8 @@ use vesicle::numerics::continuation::samples::{
 };
 use vesicle::numerics::continuation::{
     AcceptedState, Continuation, ContinuationError, ContinuationProblem, Flow, InertiaInfo,
-    ProblemChange, Scaling, Settings, Sign, SpecialPoint, StopReason, SwitchDirection, Trace,
+    LocateSettings, ProblemChange, Scaling, Settings, Sign, SpecialPoint, StopReason,
+    SwitchDirection, Trace,
 };
 
 fn quiet(_: &vesicle::numerics::continuation::Progress) -> Flow {
@@ -53,8 +54,11 @@ fn fold_is_located_and_passed() {
     assert!(t.branch_points.is_empty());
     let fold = &t.folds[0];
     assert!(fold.located);
-    assert!(fold.lambda.abs() < 1e-6, "fold at λ = {}", fold.lambda);
-    assert!(fold.u[0].abs() < 1e-3, "fold at u = {}", fold.u[0]);
+    // Measured (`cargo test --release --test continuation -- --nocapture` with the
+    // values printed): λ = −7.0e-15, u = −8.3e-8 (√|λ|), |u² + λ| ≤ 3.6e-11 along the
+    // trace. Tolerances 5-7x over.
+    assert!(fold.lambda.abs() < 5e-14, "fold at λ = {}", fold.lambda);
+    assert!(fold.u[0].abs() < 5e-7, "fold at u = {}", fold.u[0]);
     assert_eq!((fold.n_neg_before, fold.n_neg_after), (Some(1), Some(0)));
     assert!((fold.null_vectors[0].vector[0] - 1.0).abs() < 1e-12);
     // Through the fold and down the other side.
@@ -66,7 +70,7 @@ fn fold_is_located_and_passed() {
         last.lambda
     );
     for (s, u) in t.states.iter().zip(&t.solutions) {
-        assert!((u[0] * u[0] + s.lambda).abs() < 1e-9);
+        assert!((u[0] * u[0] + s.lambda).abs() < 2e-10);
         assert_eq!(s.n_neg, Some(usize::from(u[0] < 0.0)));
     }
 }
@@ -86,18 +90,21 @@ fn pitchfork_is_located_and_both_sides_of_the_new_branch_followed() {
     assert_eq!(t.branch_points.len(), 1);
     let bp = &t.branch_points[0];
     assert!(bp.located);
+    // Measured (printed by a run of this test): λ − λ_bp = −5.8e-11, u₀ − 1 = −8.6e-11,
+    // null-vector residual 8.6e-11, primary branch off by ≤ 1.7e-15; the secondary
+    // branches by ≤ 5.9e-11 (a) and 4.9e-10 (b). Tolerances 6-9x over.
     assert!(
-        (bp.lambda - lambda_bp).abs() < 1e-6,
+        (bp.lambda - lambda_bp).abs() < 5e-10,
         "branch point at λ = {}, exact {lambda_bp}",
         bp.lambda
     );
-    assert!((bp.u[0] - 1.0).abs() < 1e-6 && bp.u[1].abs() < 1e-12);
+    assert!((bp.u[0] - 1.0).abs() < 5e-10 && bp.u[1].abs() < 1e-12);
     assert_eq!((bp.n_neg_before, bp.n_neg_after), (Some(0), Some(1)));
     let phi = &bp.null_vectors[0];
-    assert!((phi.vector[1] - 1.0).abs() < 1e-9 && phi.residual < 1e-6);
+    assert!((phi.vector[1] - 1.0).abs() < 1e-9 && phi.residual < 5e-10);
     for (state, u) in t.states.iter().zip(&t.solutions) {
         let [a, b] = sample.primary(state.lambda);
-        assert!((u[0] - a).abs() < 1e-9 && (u[1] - b).abs() < 1e-12);
+        assert!((u[0] - a).abs() < 1e-14 && (u[1] - b).abs() < 1e-12);
     }
 
     let mut engine = Continuation::new(&mut problem, s).unwrap();
@@ -114,13 +121,13 @@ fn pitchfork_is_located_and_both_sides_of_the_new_branch_followed() {
         for (state, u) in branch.states.iter().zip(&branch.solutions) {
             let [a, b] = sample.secondary(state.lambda);
             assert!(
-                (u[0] - a).abs() < 1e-8,
+                (u[0] - a).abs() < 5e-10,
                 "a = {} at λ = {}",
                 u[0],
                 state.lambda
             );
             assert!(
-                (u[1] - side.value() * b).abs() < 1e-8,
+                (u[1] - side.value() * b).abs() < 3e-9,
                 "b = {} at λ = {}",
                 u[1],
                 state.lambda
@@ -166,15 +173,17 @@ fn branch_points_are_found_on_the_problems_own_stability() {
     assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
     let bp = &t.branch_points[0];
     assert!(bp.located);
+    // Measured as in the pitchfork above: λ − λ_bp = −5.8e-11, null vector exact,
+    // its eigenvalue 8.6e-11, the switched branch off by ≤ 5.9e-11 (a), 4.9e-10 (b).
     assert!(
-        (bp.lambda - lambda_bp).abs() < 1e-6,
+        (bp.lambda - lambda_bp).abs() < 5e-10,
         "branch point at λ = {}, exact {lambda_bp}",
         bp.lambda
     );
     assert_eq!((bp.n_neg_before, bp.n_neg_after), (Some(0), Some(1)));
     let phi = &bp.null_vectors[0];
-    assert!(phi.vector[0].abs() < 1e-6 && (phi.vector[1] - 1.0).abs() < 1e-9);
-    assert!(phi.rayleigh.abs() < 1e-5, "eigenvalue {}", phi.rayleigh);
+    assert!(phi.vector[0].abs() < 1e-12 && (phi.vector[1] - 1.0).abs() < 1e-9);
+    assert!(phi.rayleigh.abs() < 5e-10, "eigenvalue {}", phi.rayleigh);
     // The summary's counts are the true ones on both sides of the spurious λ_s.
     for state in &t.states {
         let expected = usize::from(sample.p(state.lambda) > 1.0);
@@ -194,7 +203,7 @@ fn branch_points_are_found_on_the_problems_own_stability() {
     assert!(branch.branch_points.is_empty());
     for (state, u) in branch.states.iter().zip(&branch.solutions) {
         let [a, b] = sample.secondary(state.lambda);
-        assert!((u[0] - a).abs() < 1e-8 && (u[1] - b).abs() < 1e-8);
+        assert!((u[0] - a).abs() < 5e-10 && (u[1] - b).abs() < 3e-9);
         assert_eq!(state.n_neg, Some(0));
     }
 }
@@ -208,7 +217,9 @@ fn bifurcation_equation_gives_the_transcritical_direction() {
     };
     let t = trace(&mut problem, s, &[0.0], -1.0);
     let bp = &t.branch_points[0];
-    assert!(bp.lambda.abs() < 1e-6);
+    // Measured: λ = 5.8e-11, the branch u = λ followed to 5.8e-11, the first point
+    // exact to 7e-18. Tolerances 8x over (the first point: a few ulps).
+    assert!(bp.lambda.abs() < 5e-10);
     let mut engine = Continuation::new(&mut problem, s).unwrap();
     let ds = 0.05;
     let branch = engine
@@ -224,11 +235,11 @@ fn bifurcation_equation_gives_the_transcritical_direction() {
     // lands exactly at u = λ = ds/√2.
     let first = branch.solutions[0][0];
     assert!(
-        (first - ds / 2f64.sqrt()).abs() < 1e-9,
+        (first - ds / 2f64.sqrt()).abs() < 1e-15,
         "first point u = {first}"
     );
     for (state, u) in branch.states.iter().zip(&branch.solutions) {
-        assert!((u[0] - state.lambda).abs() < 1e-9);
+        assert!((u[0] - state.lambda).abs() < 5e-10);
     }
     assert!(branch.states.last().unwrap().lambda > 1.0);
 }
@@ -255,7 +266,10 @@ fn split_pair_gives_two_branch_points_with_both_null_vectors() {
     );
     assert_eq!(t.branch_points.len(), 2, "{:?}", t.branch_points);
     let (first, second) = (&t.branch_points[0], &t.branch_points[1]);
-    assert!(first.lambda.abs() < 1e-6 && (second.lambda - split).abs() < 1e-6);
+    // Measured: first λ = 3.9e-11, second λ − split = 9e-19, x-mode residual and
+    // y-mode eigenvalue + split 3.9e-11, branches |u_m² − r²| ≤ 3.7e-11 and the other
+    // component ≤ 1e-30. Tolerances 5-8x over (round-off level: 1e-12, 1e-15).
+    assert!(first.lambda.abs() < 3e-10 && (second.lambda - split).abs() < 1e-12);
     assert_eq!((first.n_neg_before, first.n_neg_after), (Some(2), Some(1)));
     assert_eq!(
         (second.n_neg_before, second.n_neg_after),
@@ -263,10 +277,10 @@ fn split_pair_gives_two_branch_points_with_both_null_vectors() {
     );
     // At the first point: the x-mode (null), then the y-mode (eigenvalue −split).
     let [x_mode, y_mode] = [&first.null_vectors[0], &first.null_vectors[1]];
-    assert!((x_mode.vector[0] - 1.0).abs() < 1e-9 && x_mode.residual < 1e-6);
+    assert!((x_mode.vector[0] - 1.0).abs() < 1e-9 && x_mode.residual < 3e-10);
     assert!((y_mode.vector[1] - 1.0).abs() < 1e-9);
     assert!(
-        (y_mode.rayleigh + split).abs() < 1e-6,
+        (y_mode.rayleigh + split).abs() < 3e-10,
         "{}",
         y_mode.rayleigh
     );
@@ -276,7 +290,7 @@ fn split_pair_gives_two_branch_points_with_both_null_vectors() {
         assert!(branch.states.len() > 3);
         for (state, u) in branch.states.iter().zip(&branch.solutions) {
             let r2 = state.lambda - [0.0, split][mode];
-            assert!(u[1 - mode].abs() < 1e-9 && (u[mode] * u[mode] - r2).abs() < 1e-9);
+            assert!(u[1 - mode].abs() < 1e-15 && (u[mode] * u[mode] - r2).abs() < 2e-10);
         }
     };
     let x_branch = engine
@@ -333,7 +347,8 @@ fn too_long_steps_are_rejected_and_the_trace_recovers() {
     assert_eq!(t.rejections[0].from_step, 0);
     assert!(t.rejections[0].ds == 2.0);
     assert_eq!(t.folds.len(), 1);
-    assert!(t.folds[0].lambda.abs() < 1e-6);
+    // Measured: λ = 4.7e-12 (6x).
+    assert!(t.folds[0].lambda.abs() < 3e-11);
     assert_eq!(t.stop, StopReason::ParameterBound);
 }
 
@@ -411,10 +426,75 @@ fn bratu_fold_matches_the_closed_form() {
         fine.lambda - exact,
         extrapolated - exact
     );
-    // O(h²) on each mesh, O(h⁴) extrapolated.
-    assert!((fine.lambda - exact).abs() < 1e-3);
+    // O(h²) on each mesh, O(h⁴) extrapolated. Measured (printed above): h = 1/128 off
+    // by 1.12e-4, the ratio of the errors 3.98, extrapolated off by 8.4e-9.
+    assert!((fine.lambda - exact).abs() < 5e-4);
     assert!((coarse.lambda - exact).abs() > 3.5 * (fine.lambda - exact).abs());
-    assert!((extrapolated - exact).abs() < 1e-6);
+    assert!((extrapolated - exact).abs() < 5e-8);
+}
+
+/// The fold of the discrete Bratu problem and of the quadratic fold, located with the
+/// default tolerances (`LocateSettings`: estimated λ error 1e-9, |dλ/ds| 1e-10,
+/// bracket 1e-10), against a second trace with every location tolerance and the
+/// corrector's a thousand times tighter and steps a fifth as long (so another
+/// bracket): the two agree within the stated λ tolerance, and the default run's own
+/// error estimate is within it too.
+#[test]
+fn folds_are_located_to_the_stated_tolerance_against_a_tighter_run() {
+    let default = Settings {
+        lambda_min: -1.0,
+        ..settings()
+    };
+    let tight = Settings {
+        ds: default.ds / 5.0,
+        ds_max: default.ds_max / 5.0,
+        tolerance: 1e-3 * default.tolerance,
+        locate: LocateSettings {
+            lambda_tolerance: 1e-3 * default.locate.lambda_tolerance,
+            test_tolerance: 1e-3 * default.locate.test_tolerance,
+            arclength_tolerance: 1e-3 * default.locate.arclength_tolerance,
+            max_iterations: 200,
+            ..default.locate
+        },
+        ..default
+    };
+    let stated = default.locate.lambda_tolerance;
+    let compare = |name: &str, fold: &dyn Fn(Settings) -> SpecialPoint| {
+        let (coarse, fine) = (fold(default), fold(tight));
+        assert!(coarse.located && fine.located);
+        let difference = (coarse.lambda - fine.lambda).abs();
+        println!(
+            "{name}: fold λ = {:.15} (default) vs {:.15} (tight), difference {difference:.1e}, estimates {:.1e} and {:.1e}",
+            coarse.lambda, fine.lambda, coarse.lambda_error, fine.lambda_error
+        );
+        assert!(difference <= stated, "{name}: {difference:e}");
+        assert!(
+            coarse.lambda_error <= stated,
+            "{name}: {}",
+            coarse.lambda_error
+        );
+        fine
+    };
+    let n = 63;
+    compare("Bratu N = 63", &|s: Settings| {
+        let mut problem = Bratu::new(n).unwrap();
+        let s = Settings {
+            ds: 2.0 * s.ds,
+            ds_max: 5.0 * s.ds_max,
+            lambda_min: 3.0,
+            ..s
+        };
+        trace(&mut problem, s, &vec![0.0; n], 0.0).folds[0].clone()
+    });
+    let fine = compare("u² + λ", &|s: Settings| {
+        trace(&mut Dense::new(Fold), s, &[-1.0], -1.0).folds[0].clone()
+    });
+    // u² + λ = 0 folds at λ = 0 exactly.
+    assert!(
+        fine.lambda.abs() <= tight.locate.lambda_tolerance,
+        "{}",
+        fine.lambda
+    );
 }
 
 /// Block elimination next to a singular G_u, with and without one refinement step.
@@ -438,6 +518,8 @@ fn bordered_refinement_near_fold() {
         "smallest eigenvalue at the fold: {:.2e}",
         fold.null_vectors[0].rayleigh
     );
+    // Measured: −1.3e-10 (against eigenvalues ~π² of the Bratu operator).
+    assert!(fold.null_vectors[0].rayleigh.abs() < 1e-9);
     problem.prepare(&fold.u, fold.lambda).unwrap();
     let mut g_lambda = vec![0.0; n];
     problem
@@ -470,7 +552,8 @@ fn bordered_refinement_near_fold() {
         "relative residual of M: BED {:.2e}, BED + 1 refinement {:.2e}",
         residuals[0], residuals[1]
     );
-    assert!(residuals[1] < 1e-12 && residuals[1] <= residuals[0]);
+    // Measured: 8.7e-10 without, 1.4e-15 with one refinement step (7x).
+    assert!(residuals[1] < 1e-14 && residuals[1] <= residuals[0]);
 }
 
 /// A problem that changes at every accepted state: the fold with a proximal term
@@ -588,7 +671,8 @@ fn trace_summary_is_json() {
         (bp["n_neg_before"].clone(), bp["n_neg_after"].clone()),
         (0.into(), 1.into())
     );
-    assert!((bp["lambda"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+    // Measured: 1.1e-16.
+    assert!((bp["lambda"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!(bp.get("u").is_none() && bp["null_vectors"][0].get("vector").is_none());
     assert!(json["wall_s"].as_f64().unwrap() >= 0.0);
     assert_eq!(json["states"].as_array().unwrap().len(), t.states.len());

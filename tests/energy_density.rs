@@ -25,10 +25,12 @@ type AdJet = SVector<Ad, JET_LEN>;
 type Reference = Box<dyn Fn(AdJet) -> Ad>;
 
 /// Hand-written against num-dual: max |Δ| / max |reference|. Both are exact up to
-/// rounding, so this is a few ulps times the conditioning (observed ≤ 1e-13); a wrong
-/// term is O(1).
-const TOL_AD: f64 = 1e-12;
-/// Hand-written against central differences (step 1e-5): truncation ~1e-10.
+/// rounding, so this is a few ulps times the conditioning (measured by `cargo test
+/// --release --test energy_density -- --nocapture`: ≤ 8.3e-14, the bending Hessian);
+/// a wrong term is O(1). 6x over.
+const TOL_AD: f64 = 5e-13;
+/// Hand-written against central differences (step 1e-5): measured ≤ 1.8e-8 (the
+/// bending Hessian, printed as above). 5.5x over.
 const TOL_FD: f64 = 1e-7;
 
 mod common;

@@ -61,9 +61,12 @@ fn cylinder_curvatures_converge_quadratically() {
     // Outward normal with (v, w) counter-clockwise seen from outside.
     let cyl = |x: f64, y: f64| Vector3::new(r * (x / r).sin(), y, r * (x / r).cos());
     let e = regular_patch_error(0.025, cyl, -0.5 / r, 0.0);
-    assert!(e.0 < 1e-4 && e.1 < 1e-4, "cylinder errors {e:?}");
+    // Measured (`cargo test --release --test geometry -- --nocapture`, temporary
+    // print): |ΔH| 5.1e-5, |ΔK| 7.1e-6 at h = 0.025; orders 2.0002–2.004. 4-7x, and
+    // the order within 0.02 of 2.
+    assert!(e.0 < 2e-4 && e.1 < 5e-5, "cylinder errors {e:?}");
     for (oh, _) in orders(cyl, -0.5 / r, 0.0) {
-        assert!(oh > 1.8, "H order {oh}");
+        assert!((oh - 2.0).abs() < 0.02, "H order {oh}");
     }
 }
 
@@ -78,9 +81,13 @@ fn sphere_curvatures_converge_quadratically() {
         Vector3::new(r * s * x, r * s * y, r * th.cos())
     };
     let e = regular_patch_error(0.025, sph, -1.0 / r, 1.0 / (r * r));
+    // Measured as above: |ΔH| = |ΔK| = 1.66e-5; orders 2.0001–2.0035.
     assert!(e.0 < 1e-4 && e.1 < 1e-4, "sphere errors {e:?}");
     for (oh, ok) in orders(sph, -1.0 / r, 1.0 / (r * r)) {
-        assert!(oh > 1.8 && ok > 1.8, "orders H {oh} K {ok}");
+        assert!(
+            (oh - 2.0).abs() < 0.02 && (ok - 2.0).abs() < 0.02,
+            "orders H {oh} K {ok}"
+        );
     }
 }
 
@@ -91,7 +98,8 @@ fn gauss_bonnet_holds_to_quadrature_accuracy() {
         let gb = SurfaceIntegrals::of(&surface(&mesh), &mesh.vertices)
             .unwrap()
             .gauss_bonnet;
-        let tol = if level >= 4 { 1e-6 } else { 1e-5 };
+        // Measured as above: −6.3e-9, −2.6e-9, −1.2e-9 (levels 3, 4, 5); 4-8x.
+        let tol = if level >= 4 { 1e-8 } else { 3e-8 };
         assert!((gb - 1.0).abs() < tol, "level {level}: {gb}");
     }
 }
@@ -106,7 +114,8 @@ fn gauss_bonnet_is_topological_on_perturbed_spheres() {
     let gb = SurfaceIntegrals::of(&s, &rough.vertices)
         .unwrap()
         .gauss_bonnet;
-    assert!((gb - 1.0).abs() < 1e-6, "rough: {gb}");
+    // Measured as above: rough 4.1e-8, stretched −3.3e-9, the degree-2 rule 6.0e-3.
+    assert!((gb - 1.0).abs() < 2e-7, "rough: {gb}");
     let stretched = mesh.with_vertices(
         mesh.vertices
             .iter()
@@ -116,7 +125,7 @@ fn gauss_bonnet_is_topological_on_perturbed_spheres() {
     let gb = SurfaceIntegrals::of(&s, &stretched.vertices)
         .unwrap()
         .gauss_bonnet;
-    assert!((gb - 1.0).abs() < 1e-6, "stretched: {gb}");
+    assert!((gb - 1.0).abs() < 2e-8, "stretched: {gb}");
     let coarse = LoopSurface::new(&mesh, TriangleRule::dunavant(2).unwrap()).unwrap();
     let gb_coarse = SurfaceIntegrals::of(&coarse, &rough.vertices)
         .unwrap()
@@ -140,10 +149,14 @@ fn sphere_area_volume_and_bending_integral_converge() {
         );
         if let Some(p) = prev {
             let order = (p / err).log2();
-            assert!(order > 0.9, "level {level}: bending order {order}");
+            // Measured as above: 1.11, 1.06, 1.04 (levels 3, 4, 5).
+            assert!(order > 1.0, "level {level}: bending order {order}");
         }
         prev = Some(err);
-        assert!((i.reduced_volume() - 1.0).abs() < 1e-4 * 4f64.powi(3 - level as i32).max(0.01));
+        // Measured as above: v̄ − 1 = −6.5e-5, −1.1e-5, −1.6e-6, −2.2e-7 (levels 2–5,
+        // order ≈ 2.8): bounded by 4e-4 / 7^(level − 2), 5-6x over each.
+        let bound = 4e-4 / 7f64.powi(level as i32 - 2);
+        assert!((i.reduced_volume() - 1.0).abs() < bound, "level {level}");
     }
 }
 
@@ -215,6 +228,73 @@ mod sampled {
             assert!(s.solid_triangle.iter().all(|&t| !t) && s.boundary_edges.is_empty());
         }
         assert!(rms[1] < rms[0], "{rms:?}");
+    }
+
+    /// A sphere net of radius `r` with a smooth parametrization: the icosahedron Loop-
+    /// subdivided `level` times, its vertices projected onto the sphere, then moved by
+    /// [`ideal_sphere_net`] until their limit points lie on it. (The icosphere's own
+    /// net is kinked along the icosahedron's edges, which meet at the valence-5
+    /// vertices: its limit curvature there is off by 25%, measured with this test's
+    /// loop on `icosphere(level)`.)
+    fn smooth_sphere_net(level: u32, r: f64) -> (Vesicle, Vec<Vector3<f64>>) {
+        let mut mesh = icosphere(0);
+        for _ in 0..level {
+            mesh = vesicle::subdivision::refine::loop_subdivide(&mesh).unwrap();
+        }
+        let projected = mesh.vertices.iter().map(|p| p.normalize()).collect();
+        let v = Vesicle::new(&mesh.with_vertices(projected), Parameters::default()).unwrap();
+        let x = ideal_sphere_net(&v, r);
+        (v, x)
+    }
+
+    /// Pointwise limit curvature next to the 12 valence-5 vertices of a sphere net:
+    /// |HR + 1| at (t, t) of every face touching one, t = 1/3 down to 1e-4 (the
+    /// exact evaluation subdivides towards the corner). Measured (levels 2, 3, 4):
+    /// at most 8.7e-3, 1.06e-2, 1.36e-2 (1.3e-2 at level 5): bounded, as Loop's
+    /// eigenvalues at valence 5 make it (the rotation-invariant λ² = 0.2045 above the
+    /// next Fourier mode 0.1727), but not shrinking with the net: Loop surfaces do
+    /// not reproduce quadratics at extraordinary vertices, so the curvature there
+    /// keeps an O(1) share of the net's error. The bound is 3x the largest value.
+    /// Away from them (face centroids) the error does shrink: 1.14e-2, 4.5e-3, 3.2e-3.
+    #[test]
+    fn limit_curvature_next_to_valence_5_vertices_of_a_sphere_net_is_bounded() {
+        let r = 2.5;
+        let mut away = Vec::new();
+        for level in 2..=4u32 {
+            let (v, x) = smooth_sphere_net(level, r);
+            let top = v.mesh.topology();
+            let h_error = |face: [u32; 3], ctrl: &[u32], t: f64| {
+                let basis = patch::evaluate(top, face, ctrl, t, t).unwrap();
+                let jet = Jet::from_basis(&basis, |i| x[ctrl[i] as usize]);
+                (SurfacePoint::from_jet(&jet).unwrap().mean_curvature * r + 1.0).abs()
+            };
+            let (mut near, mut elsewhere, mut faces) = (0.0f64, 0.0f64, 0);
+            for (f, face) in v.mesh.faces.iter().enumerate() {
+                match (0..3).find(|&k| top.valence(face[k]) == 5) {
+                    Some(k) => {
+                        // The valence-5 corner first, orientation kept.
+                        let g = [face[k], face[(k + 1) % 3], face[(k + 2) % 3]];
+                        let ctrl = patch::control_points(top, g).unwrap();
+                        for t in [1.0 / 3.0, 0.1, 0.01, 1e-4] {
+                            near = near.max(h_error(g, &ctrl, t));
+                        }
+                        faces += 1;
+                    }
+                    None => {
+                        let ctrl = v.surface.control_points(f);
+                        elsewhere = elsewhere.max(h_error(*face, ctrl, 1.0 / 3.0));
+                    }
+                }
+            }
+            println!("level {level}: |HR + 1| ≤ {near:.2e} next to valence 5, {elsewhere:.2e} at other centroids");
+            assert_eq!(faces, 60);
+            assert!(
+                near < 4e-2,
+                "level {level}: |HR + 1| = {near:e} next to valence 5"
+            );
+            away.push(elsewhere);
+        }
+        assert!(away[2] < 0.5 * away[0], "{away:?}");
     }
 
     #[test]

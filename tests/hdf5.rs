@@ -979,6 +979,106 @@ fn the_sidecar_reads_right_in_meshio_and_paraview() {
     }
 }
 
+/// A scalar's bits (an integer as itself), so that equality is bitwise and NaN-safe.
+fn bits(value: Scalar) -> (bool, u64) {
+    match value {
+        Scalar::Float(x) => (true, x.to_bits()),
+        Scalar::Int(i) => (false, i as u64),
+    }
+}
+
+/// Every row of every /branch column is, bit for bit and with the same type, the
+/// scalar of that name stored with its state; every scalar of a state from a
+/// column's first state on is in that column; no column is ragged.
+fn branch_is_the_states_scalars(run: &RunFile) {
+    let n = run.n_states();
+    let columns = run.branch().unwrap();
+    for k in 0..n {
+        let s = run.state(k).unwrap();
+        let stored: Vec<(String, Scalar)> = s
+            .scalars
+            .named()
+            .into_iter()
+            .map(|(name, v)| (name.to_string(), v))
+            .chain(s.extra_scalars.iter().cloned())
+            .collect();
+        for column in &columns {
+            assert_eq!(
+                column.first_state + column.values.len(),
+                n,
+                "column {} is ragged",
+                column.name
+            );
+            let Some(i) = k.checked_sub(column.first_state) else {
+                continue;
+            };
+            let value = stored
+                .iter()
+                .find(|(name, _)| *name == column.name)
+                .unwrap_or_else(|| panic!("state {k} has no scalar {}", column.name))
+                .1;
+            assert_eq!(
+                bits(column.values[i]),
+                bits(value),
+                "/branch/{} row {i} vs state {k}: {:?} vs {value:?}",
+                column.name,
+                column.values[i]
+            );
+        }
+        for (name, _) in &stored {
+            let column = columns.iter().find(|c| c.name == *name);
+            assert!(
+                column.is_some_and(|c| c.first_state <= k),
+                "state {k}'s scalar {name} is not in /branch"
+            );
+        }
+    }
+}
+
+/// The same through h5py: every /branch row equals its state's attribute of the same
+/// name as read by h5py (hex floats and integers compared as text, so bitwise and
+/// typed). Skipped like [`check_with_h5py`] when h5py is missing outside CI.
+fn branch_is_the_states_scalars_in_h5py(path: &Path, n_states: usize) {
+    let has_h5py = Command::new("python3")
+        .args(["-c", "import h5py"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_h5py {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run the h5py check"
+        );
+        eprintln!("SKIPPED the h5py branch check: python3 with h5py is not available");
+        return;
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_run.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let py: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let branch = py["branch"].as_object().unwrap();
+    assert!(branch.len() > StateScalars::NAMES.len() - 2, "{branch:?}");
+    let mut compared = 0;
+    for (name, column) in branch {
+        let first = column["first_state"].as_u64().unwrap() as usize;
+        let values = column["values"].as_array().unwrap();
+        assert_eq!(first + values.len(), n_states, "column {name} is ragged");
+        for (i, value) in values.iter().enumerate() {
+            let attr = &py["states"][first + i]["attrs"][name.as_str()];
+            assert_eq!(attr, value, "/branch/{name} row {i} vs state {}", first + i);
+            compared += 1;
+        }
+    }
+    assert!(compared >= n_states * (StateScalars::NAMES.len() - 2));
+}
+
 /// A traced fluid run of three states in `dir/t.h5`, started from a copy of the
 /// format-1 trace fixture at `dir/src.h5`.
 fn short_trace(dir: &Path) -> PathBuf {
@@ -1057,7 +1157,9 @@ fn a_trace_keeps_its_settings_arclength_and_where_it_started() {
     let segments = run.trace_segments().unwrap();
     assert_eq!(segments.len(), 2);
     assert!(segments[1].resumed && segments[1].first_state == 3);
+    branch_is_the_states_scalars(&run);
     drop(run);
+    branch_is_the_states_scalars_in_h5py(&out, 4);
     // The sidecar's time is the arclength.
     let sidecar = std::fs::read_to_string(xdmf_path(&out)).unwrap();
     assert!(sidecar.contains("<Information Name=\"time\" Value=\"arclength\"/>"));

@@ -52,13 +52,13 @@ fn assert_converged(eq: &Equilibrium) {
 }
 
 /// 2γ̄ = P̄ v̄ (scale invariance of the bending energy), up to the tangential force
-/// the stabilization carries.
-fn assert_scale_identity(v: &Vesicle, eq: &Equilibrium) {
+/// the stabilization carries: |2γ̄ − P̄v̄| < `tolerance` |γ̄|.
+fn assert_scale_identity(v: &Vesicle, eq: &Equilibrium, tolerance: f64) {
     let r = v.reduced;
     let (gb, pb) = (r.tension(eq.state.tension), r.pressure(eq.state.pressure));
     let vbar = r.volume(eq.energies.volume);
     assert!(
-        (2.0 * gb - pb * vbar).abs() < 1e-2 * gb.abs(),
+        (2.0 * gb - pb * vbar).abs() < tolerance * gb.abs(),
         "2γ̄ = {} vs P̄v̄ = {}",
         2.0 * gb,
         pb * vbar
@@ -98,7 +98,9 @@ fn fluid_prolate_converges_quadratically_to_an_exact_normal_equilibrium() {
         v.reduced.tension(eq.state.tension) < 0.0,
         "a slightly deflated prolate is under negative tension"
     );
-    assert_scale_identity(&v, &eq);
+    // Measured (`cargo test --release --test newton`, value printed by a temporary
+    // print): 7.4e-6; 7x.
+    assert_scale_identity(&v, &eq, 5e-5);
     assert!(eq.stable(), "the prolate is the stable branch near v̄ = 1");
 }
 
@@ -115,7 +117,8 @@ fn fluid_prolate_driven_to_a_distant_reduced_volume() {
     // Aspect 1.5 starts at v̄ ≈ 0.93; v̄ = 0.8 is a 14% change of V0.
     let (v, eq) = fluid_to(3, 1.5, 0.8);
     assert_converged(&eq);
-    assert_scale_identity(&v, &eq);
+    // Measured as above: 2.3e-5; 9x.
+    assert_scale_identity(&v, &eq, 2e-4);
     assert!(eq.stable(), "n_neg = {}", eq.n_neg);
     let (z, r) = half_height_and_radius(&eq);
     assert!(z > 2.0 * r, "prolate: half-length {z} vs radius {r}");
@@ -125,7 +128,8 @@ fn fluid_prolate_driven_to_a_distant_reduced_volume() {
 fn fluid_oblate_driven_to_a_distant_reduced_volume() {
     let (v, eq) = fluid_to(3, 0.7, 0.7);
     assert_converged(&eq);
-    assert_scale_identity(&v, &eq);
+    // Measured as above: 6.9e-5; 7x.
+    assert_scale_identity(&v, &eq, 5e-4);
     assert!(eq.stable(), "n_neg = {}", eq.n_neg);
     let (z, r) = half_height_and_radius(&eq);
     assert!(z < 0.5 * r, "oblate: half-thickness {z} vs radius {r}");
@@ -137,8 +141,9 @@ fn composite_from_the_flat_cap_converges_at_tbar_1e_2() {
     assert_converged(&eq);
     let solid = v.solid.as_ref().unwrap().reference_area;
     let strain = eq.energies.solid_area / solid - 1.0;
+    // Measured as above: −7.5e-4 (the soft solid squeezed by the negative tension); 4x.
     assert!(
-        strain.abs() < 1e-2,
+        strain.abs() < 3e-3,
         "solid area off its reference by {strain}"
     );
 }

@@ -58,7 +58,8 @@ fn a_subdivided_equilibrium_keeps_its_energies_on_the_refined_vesicle() {
     let x = subdivide_points(&coarse.mesh, &eq.state.x).unwrap();
     let d = largest_relative_difference(&coarse.energies(&eq.state.x), &fine.energies(&x));
     eprintln!("reference area moved by {da:.1e}, energies of the subdivided state by {d:.1e}");
-    assert!(d < 1e-5, "energies of the subdivided state differ by {d:e}");
+    // Measured (printed above): 1.6e-7 and 4.1e-7; both bounds 5-6x over.
+    assert!(d < 2e-6, "energies of the subdivided state differ by {d:e}");
     // A different state (not the equilibrium) must differ: the check can fail.
     let moved: Vec<_> = x.iter().map(|p| 1.01 * p).collect();
     assert!(

@@ -32,9 +32,12 @@ fn assert_matches_dense(v: &Vesicle, eq: &Equilibrium) {
     let p = stability.reduced_problem(&eq.state).unwrap();
     let dense = dense_eigenvalues(&stability, &p);
     let spectrum = stability.lowest(&eq.state, 6, None).unwrap();
+    // Measured (`cargo test --release --test stability -- --nocapture`, temporary
+    // print): Lanczos against dense ≤ 4.3e-14 relative, residuals ≤ 1.9e-11 (the
+    // composite and the fluid prolate). Tolerances 5-7x over.
     for (l, d) in spectrum.eigenvalues.iter().zip(&dense) {
         assert!(
-            (l - d).abs() <= 1e-8 * d.abs().max(1.0),
+            (l - d).abs() <= 3e-13 * d.abs().max(1.0),
             "Lanczos {:?} vs dense {:?}",
             spectrum.eigenvalues,
             &dense[..6]
@@ -49,7 +52,10 @@ fn assert_matches_dense(v: &Vesicle, eq: &Equilibrium) {
     );
     assert_eq!(spectrum.certificate.below_pole, 0);
     assert!(spectrum.certificate.below_upper >= 6);
-    assert!(spectrum.residuals.iter().all(|&r| r < 1e-8), "{spectrum:?}");
+    assert!(
+        spectrum.residuals.iter().all(|&r| r < 1e-10),
+        "{spectrum:?}"
+    );
     // Eigenvectors: M-orthonormal, tangent to the constraint manifold (checked with
     // the full, unreduced constraint gradients) and M-orthogonal to the rigid modes.
     let n = stability.space().dim();
@@ -284,7 +290,8 @@ fn fluid_prolate_is_stable_and_oblate_is_a_saddle_at_vbar_0_9() {
             .filter(|&(m, _)| m != 2)
             .map(|(_, c)| *c)
             .fold(0.0, f64::max);
-        assert!(moduli[2] > 10.0 * others, "{moduli:?}");
+        // Measured as above: the m = 2 modulus 2.4e11 times the others.
+        assert!(moduli[2] > 1e10 * others, "{moduli:?}");
 
         // The energy alone confirms it: the second difference of the Lagrangian
         // along the (M-normalized) mode is λ, negative.
@@ -297,8 +304,9 @@ fn fluid_prolate_is_stable_and_oblate_is_a_saddle_at_vbar_0_9() {
         let h = 1e-3 * v.reduced.radius / largest;
         let second = (lagrangian(h) - 2.0 * lagrangian(0.0) + lagrangian(-h)) / (h * h);
         let lambda = a * p.unit;
+        // Measured as above: 5.1e-6 relative (the O(h²) of the difference); 6x.
         assert!(
-            (second - lambda).abs() < 1e-3 * lambda.abs(),
+            (second - lambda).abs() < 3e-5 * lambda.abs(),
             "second difference {second} vs λ {lambda}"
         );
     }
@@ -308,10 +316,12 @@ fn fluid_prolate_is_stable_and_oblate_is_a_saddle_at_vbar_0_9() {
 
 /// The two lowest eigenvalues are a clearly negative, nearly degenerate pair (an
 /// O(2)-symmetric shape's unstable mode and its rotated copy); returns the lowest.
+/// Measured as above: split by 2.5e-13 (fluid oblate) and 1.3e-13 (composite saddle)
+/// relative, the icosphere's 5-fold axis keeping the pair double; 8x.
 fn assert_unstable_pair(eigenvalues: &[f64]) -> f64 {
     let (a, b) = (eigenvalues[0], eigenvalues[1]);
     assert!(
-        a < -1.0 && (a - b).abs() < 1e-6 * a.abs(),
+        a < -1.0 && (a - b).abs() < 2e-12 * a.abs(),
         "{eigenvalues:?}"
     );
     a

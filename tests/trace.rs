@@ -177,23 +177,26 @@ fn oblate_branch_point_is_located_stored_and_switched() {
     let points = summary["branch_points"].as_array().unwrap();
     assert_eq!(points.len(), 1, "{summary}");
     let p = &points[0];
-    // Measured on level 2: v̄ = 0.7536029674, a double eigenvalue (the icosphere's
-    // 5-fold axis keeps the m = 2 pair exactly double).
+    // Measured on level 2 (`cargo test --release --test trace oblate -- --nocapture`,
+    // a temporary print of the summary): v̄ = 0.7536029674 located to ±4.5e-10, a
+    // double eigenvalue −1.0056e-6 (the icosphere's 5-fold axis keeps the m = 2 pair
+    // double: split by 1.6e-13). The location is on the physical spectrum, so it moves
+    // only with the states' convergence (1e-10): pinned to 1e-8.
     let vbar_bp = number(p, "vbar");
-    assert!((vbar_bp - 0.7536).abs() < 2e-3, "{p}");
+    assert!((vbar_bp - 0.753_602_967_4).abs() < 1e-8, "{p}");
     assert_eq!(
         (p["n_neg_before"].as_u64(), p["n_neg_after"].as_u64()),
         (Some(2), Some(0))
     );
     assert!(
-        p["located"].as_bool().unwrap() && number(p, "vbar_error") < 1e-6,
+        p["located"].as_bool().unwrap() && number(p, "vbar_error") < 3e-9,
         "{p}"
     );
     let nulls = p["null_eigenvalues"].as_array().unwrap();
     assert_eq!(nulls.len(), 2, "{p}");
-    for l in nulls {
-        assert!(l.as_f64().unwrap().abs() < 1e-3, "{p}");
-    }
+    let nulls: Vec<f64> = nulls.iter().map(|l| l.as_f64().unwrap()).collect();
+    assert!(nulls.iter().all(|l| l.abs() < 1e-5), "{p}");
+    assert!((nulls[0] - nulls[1]).abs() < 1e-12, "{p}");
 
     let file = RunFile::open(&run).unwrap();
     assert_eq!(file.n_special_points(), 1);
@@ -251,8 +254,10 @@ fn oblate_branch_point_is_located_stored_and_switched() {
     assert!((vbar_new[0] - vbar_bp).abs() < 1e-2, "{vbar_new:?}");
     let slope = record.scalars.pressure / 6.0;
     let oblate_there = record.scalars.energy + slope * (vbar_new[0] - vbar_bp);
+    // Measured as above: 3.7e-3 from the branch point, 7.3e-6 off the oblate's
+    // tangent line there (7x).
     assert!(
-        (energy[0] - oblate_there).abs() < 1e-3,
+        (energy[0] - oblate_there).abs() < 5e-5,
         "Ē = {} vs oblate {oblate_there}",
         energy[0]
     );

@@ -111,6 +111,24 @@ pub struct Section {
     pub wall_s: f64,
 }
 
+/// |∫K dA/4π − 1| allowed from level 4 on (measured: 2.6e-9 at level 4, 1.2e-9 at 5,
+/// 5.8e-10 at 6; validation/TOLERANCES.md).
+const GAUSS_BONNET_TOLERANCE: f64 = 1e-8;
+/// |∫K dA/4π − 1| allowed on the rough level-4 sphere with the default rule
+/// (measured: 4.1e-8).
+const QUADRATURE_TOLERANCE: f64 = 2e-7;
+/// Relative errors of the assembled gradients and Hessians against central
+/// differences (measured: ≤ 1.2e-10 and ≤ 1.2e-8).
+const GRADIENT_TOLERANCE: f64 = 1e-9;
+const HESSIAN_TOLERANCE: f64 = 5e-8;
+
+/// |Ē − Ē_ref|/Ē_ref allowed for a fluid equilibrium on icosphere `level`: O(h²),
+/// 1e-3 at level 3 (measured: ≤ 2.8e-4 at level 3, ≤ 5.1e-5 at level 4, over
+/// v̄ = 0.6–0.95 on both branches).
+fn fluid_energy_tolerance(level: u32) -> f64 {
+    1e-3 * 0.25f64.powi(level as i32 - 3)
+}
+
 /// Gauss–Bonnet and the bending integral of icospheres (vertices on the unit sphere).
 pub fn sphere_geometry(levels: std::ops::RangeInclusive<u32>) -> Result<Section> {
     let t0 = Instant::now();
@@ -131,7 +149,7 @@ pub fn sphere_geometry(levels: std::ops::RangeInclusive<u32>) -> Result<Section>
         let bend = i.bending_integral - 1.0;
         let order = prev.map_or("".to_string(), |p| format!("{:.2}", (p / bend).log2()));
         prev = Some(bend);
-        if level >= 4 && gb.abs() >= 1e-6 {
+        if level >= 4 && gb.abs() >= GAUSS_BONNET_TOLERANCE {
             passed = false;
         }
         writeln!(
@@ -187,7 +205,7 @@ pub fn quadrature_study() -> Result<Section> {
     }
     Ok(Section {
         name: "quadrature",
-        passed: best < 1e-6,
+        passed: best < QUADRATURE_TOLERANCE,
         markdown: md,
         wall_s: t0.elapsed().as_secs_f64(),
     })
@@ -227,7 +245,8 @@ pub fn derivative_checks() -> Result<Section> {
             .collect();
         let check = check_derivatives(&v, &x, 3, 17);
         for t in &check.per_term {
-            passed &= t.gradient_rel_error < 1e-7 && t.hessian_rel_error < 1e-7;
+            passed &= t.gradient_rel_error < GRADIENT_TOLERANCE
+                && t.hessian_rel_error < HESSIAN_TOLERANCE;
             writeln!(
                 md,
                 "| {name} | {} | {:.1e} | {:.1e} |",
@@ -310,6 +329,8 @@ pub fn fluid_branches(levels: &[u32], vbars: &[f64]) -> Result<Section> {
                         let e = r.energy(eq.energies.bending);
                         let (gb, pb) = (r.tension(eq.state.tension), r.pressure(eq.state.pressure));
                         let err = reference_e.map_or(f64::NAN, |re| (e - re) / re);
+                        passed &=
+                            reference_e.is_none() || err.abs() <= fluid_energy_tolerance(level);
                         writeln!(
                             md,
                             "| {name} | {vbar} | {level} | {} | {e:.8} | {ref_cell} | {err:+.2e} | {gb:.4} | {pb:.4} | {:+.1e} | {} | {} | {:.1} |",
