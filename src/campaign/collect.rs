@@ -16,6 +16,7 @@ use crate::analysis::crossing::{compare, Branch, BranchState};
 use crate::error::{Error, Result};
 use crate::io::run_file::RunFile;
 use crate::io::write_atomically;
+use crate::model::ReducedScalars;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -182,17 +183,11 @@ pub fn collect(dir: &Path, index: &Index) -> Result<(Table, Vec<String>)> {
             "mesh",
             Cell::Text(run.header().mesh_name.clone()),
         );
-        let branch_columns = [
-            "vbar",
-            "energy",
-            "bending",
-            "strain",
-            "tension",
-            "strain_tension",
-            "pressure",
-            "n_neg",
-            "stable",
-        ];
+        // The state's reduced scalars and its stability, as the branch table has them.
+        let branch_columns: Vec<&str> = ReducedScalars::NAMES
+            .into_iter()
+            .chain(["n_neg", "stable"])
+            .collect();
         let columns: Vec<_> = branch_columns.iter().map(|c| run.column(c).ok()).collect();
         for k in 0..run.n_states() {
             let mut row = base.clone();
