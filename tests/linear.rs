@@ -40,10 +40,10 @@ fn dense(v: &Vesicle, values: &[f64]) -> DMatrix<f64> {
     let n = p.n_dofs();
     let mut a = DMatrix::zeros(n, n);
     for j in 0..n {
-        for k in p.col_ptr()[j]..p.col_ptr()[j + 1] {
-            let i = p.row_idx()[k];
-            a[(i, j)] = values[k];
-            a[(j, i)] = values[k];
+        let column = p.col_ptr()[j]..p.col_ptr()[j + 1];
+        for (&i, &value) in p.row_idx()[column.clone()].iter().zip(&values[column]) {
+            a[(i, j)] = value;
+            a[(j, i)] = value;
         }
     }
     a

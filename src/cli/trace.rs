@@ -539,7 +539,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         analysis.1.since(linear_before.1),
     );
     if let Some((_, stability)) = &spectrum {
-        work.1 = work.1.add(stability.linear_solver());
+        work.1 = work.1 + stability.linear_solver();
     }
     report.put(
         "linear_solver",

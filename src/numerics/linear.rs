@@ -65,7 +65,7 @@ pub enum FactorError {
     },
 }
 
-/// The linear algebra of a factor (or of several, summed by [`LinearSolverStats::add`]).
+/// The linear algebra of a factor (or of several, summed with `+`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct LinearSolverStats {
     /// The fill-reducing ordering ("amd" or "nested-dissection"; "mixed" in a sum of
@@ -82,8 +82,22 @@ pub struct LinearSolverStats {
 }
 
 impl LinearSolverStats {
-    /// The totals of two sets of factors.
-    pub fn add(self, other: LinearSolverStats) -> LinearSolverStats {
+    /// The work done since `before` (same factors: nnz and ordering are kept).
+    pub fn since(self, before: LinearSolverStats) -> LinearSolverStats {
+        LinearSolverStats {
+            factorizations: self.factorizations - before.factorizations,
+            symbolic_s: self.symbolic_s - before.symbolic_s,
+            factorization_s: self.factorization_s - before.factorization_s,
+            ..self
+        }
+    }
+}
+
+/// The totals of two sets of factors.
+impl std::ops::Add for LinearSolverStats {
+    type Output = LinearSolverStats;
+
+    fn add(self, other: LinearSolverStats) -> LinearSolverStats {
         let ordering = match (self.ordering, other.ordering) {
             ("", o) | (o, "") => o,
             (a, b) if a == b => a,
@@ -95,16 +109,6 @@ impl LinearSolverStats {
             factorizations: self.factorizations + other.factorizations,
             symbolic_s: self.symbolic_s + other.symbolic_s,
             factorization_s: self.factorization_s + other.factorization_s,
-        }
-    }
-
-    /// The work done since `before` (same factors: nnz and ordering are kept).
-    pub fn since(self, before: LinearSolverStats) -> LinearSolverStats {
-        LinearSolverStats {
-            factorizations: self.factorizations - before.factorizations,
-            symbolic_s: self.symbolic_s - before.symbolic_s,
-            factorization_s: self.factorization_s - before.factorization_s,
-            ..self
         }
     }
 }
