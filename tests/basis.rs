@@ -283,8 +283,8 @@ fn corners_reach_the_limit_positions() {
 // ------------------------------------------------------------------ Loop's rules, pinned
 
 /// Loop's vertex weight β_n = (1/n)(5/8 − (3/8 + ¼ cos 2π/n)²) at valences 3–8,
-/// written out by hand (exact forms where cos 2π/n is a radical, else 20-digit
-/// decimals from mpmath), with the limit weight χ_n = 1/(n + 3/(8β_n)) and Loop's
+/// written out by hand (exact forms where cos 2π/n is a radical, else the f64 of
+/// 30-digit mpmath values), with the limit weight χ_n = 1/(n + 3/(8β_n)) and Loop's
 /// subdominant eigenvalue λ_n = 3/8 + ¼ cos 2π/n: (n, β_n, χ_n, λ_n).
 fn loop_table() -> [(usize, f64, f64, f64); 6] {
     let (s2, s5) = (2f64.sqrt(), 5f64.sqrt());
@@ -300,14 +300,14 @@ fn loop_table() -> [(usize, f64, f64, f64); 6] {
         (6, 1.0 / 16.0, 1.0 / 12.0, 1.0 / 2.0),
         (
             7,
-            0.049_024_920_191_088_898,
-            0.068_263_248_271_239_583,
-            0.530_872_450_464_683_38,
+            0.049_024_920_191_088_9,
+            0.068_263_248_271_239_58,
+            0.530_872_450_464_683_3,
         ),
         (
             8,
             (29.0 - 6.0 * s2) / 512.0,
-            0.057_606_560_422_829_481,
+            0.057_606_560_422_829_48,
             (3.0 + s2) / 8.0,
         ),
     ]

@@ -36,7 +36,7 @@ PLAN=(
   "src/energy/mod.rs|--test energy_density --test element_autodiff"
   "src/stability/mod.rs|--test stability"
   "src/solve/kkt.rs|--test newton"
-  "src/io/run_file.rs|--test hdf5 run_file_round_trip_is_bitwise"
+  "src/io/run_file.rs|--test hdf5"
 )
 
 if [[ "${1:-}" == "--list" ]]; then
@@ -58,24 +58,42 @@ export CARGO_PROFILE_RELEASE_INCREMENTAL=true CARGO_PROFILE_RELEASE_DEBUG=0
 # Shared by the per-file runs, so that the dependencies are built once.
 export CARGO_TARGET_DIR=${MUTANTS_TARGET_DIR:-$PWD/target/mutants}
 
+# The mutants are applied in place to a copy of the committed sources at a fixed path
+# (cargo-mutants restores each file after its mutant): the fixed path keeps the
+# library's incremental build across mutants and across the per-file runs.
+tree=${MUTANTS_TREE:-$CARGO_TARGET_DIR/tree}
+commit=$(git rev-parse HEAD)
+if [[ ! -f $tree/.commit || $(cat "$tree/.commit") != "$commit" ]]; then
+  rm -rf "$tree"
+  mkdir -p "$tree"
+  git archive "$commit" | tar -x -C "$tree"
+  echo "$commit" >"$tree/.commit"
+fi
+root=$PWD
+
 for entry in "${PLAN[@]}"; do
   file=${entry%%|*}
   tests=${entry#*|}
   if [[ $# -gt 0 && ! " $* " == *" $file "* ]]; then continue; fi
-  dir=$OUT/${file//\//_}
+  dir=$root/$OUT/${file//\//_}
   if [[ -f $dir/outcomes.json ]]; then
     echo "skip $file (done: $dir)"
     continue
   fi
-  echo "== $file: cargo test $tests"
-  work=$(mktemp -d)
+  # `--test NAME` as cargo arguments, so that the build compiles only those tests.
+  cargo_args=()
+  for word in $tests; do
+    [[ $word == --test ]] && continue
+    cargo_args+=("--cargo-arg=--test=$word")
+  done
+  echo "== $file: $tests ($(date -u +%H:%M))"
   # Exit codes 2 (missed mutants) and 3 (timeouts) are results, not failures.
-  # shellcheck disable=SC2086
-  nice -n 10 cargo mutants --file "$file" --output "$work" --cargo-arg=--release \
-    --baseline=skip --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout 1800 \
-    --no-shuffle -- $tests || { rc=$?; [[ $rc == 2 || $rc == 3 ]] || exit $rc; }
+  (cd "$tree" && nice -n 10 cargo mutants --in-place --file "$file" --output "$tree" \
+    --cargo-arg=--release "${cargo_args[@]}" --baseline=skip \
+    --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout 1800 --no-shuffle) ||
+    { rc=$?; [[ $rc == 2 || $rc == 3 ]] || exit $rc; }
   mkdir -p "$dir"
-  cp "$work"/mutants.out/{caught,missed,unviable,timeout}.txt "$dir"/ 2>/dev/null || true
-  cp "$work"/mutants.out/outcomes.json "$dir"/
-  rm -rf "$work"
+  cp "$tree"/mutants.out/{caught,missed,unviable,timeout}.txt "$dir"/ 2>/dev/null || true
+  cp "$tree"/mutants.out/outcomes.json "$dir"/
+  echo "$commit" >"$dir/commit"
 done
