@@ -255,9 +255,9 @@ fn flat(p: &[Vector3<f64>]) -> Vec<f64> {
     p.iter().flat_map(|q| [q.x, q.y, q.z]).collect()
 }
 
-/// The same numbers through h5py (tests/read_run.py); skipped with a message when
-/// python3 or h5py is missing, except under CI, where it must run.
-fn check_with_h5py(path: &Path, records: &[StateRecord]) {
+/// The run file as tests/read_run.py reads it with h5py (its JSON), or `None` with a
+/// message when python3 or h5py is missing, except under CI, where it must run.
+fn read_with_h5py(path: &Path, check: &str) -> Option<Value> {
     let has_h5py = Command::new("python3")
         .args(["-c", "import h5py"])
         .output()
@@ -265,10 +265,10 @@ fn check_with_h5py(path: &Path, records: &[StateRecord]) {
     if !has_h5py {
         assert!(
             std::env::var_os("CI").is_none(),
-            "CI must run the h5py check: install h5py (.ci/setup does)"
+            "CI must run the {check}: install h5py (.ci/setup does)"
         );
-        eprintln!("SKIPPED the h5py check: python3 with h5py is not available (run .ci/setup)");
-        return;
+        eprintln!("SKIPPED the {check}: python3 with h5py is not available (run .ci/setup)");
+        return None;
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_run.py");
     let out = Command::new("python3")
@@ -281,7 +281,14 @@ fn check_with_h5py(path: &Path, records: &[StateRecord]) {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let py: Value = serde_json::from_slice(&out.stdout).unwrap();
+    Some(serde_json::from_slice(&out.stdout).unwrap())
+}
+
+/// The same numbers through h5py ([`read_with_h5py`]).
+fn check_with_h5py(path: &Path, records: &[StateRecord]) {
+    let Some(py) = read_with_h5py(path, "h5py check") else {
+        return;
+    };
     assert_eq!(py["attrs"]["format"], "vesicle-run");
     assert_eq!(py["attrs"]["format_version"], 2);
     assert_eq!(py["attrs"]["complete"], 1);
@@ -1037,32 +1044,11 @@ fn branch_is_the_states_scalars(run: &RunFile) {
 
 /// The same through h5py: every /branch row equals its state's attribute of the same
 /// name as read by h5py (hex floats and integers compared as text, so bitwise and
-/// typed). Skipped like [`check_with_h5py`] when h5py is missing outside CI.
+/// typed). Skipped like [`read_with_h5py`] when h5py is missing outside CI.
 fn branch_is_the_states_scalars_in_h5py(path: &Path, n_states: usize) {
-    let has_h5py = Command::new("python3")
-        .args(["-c", "import h5py"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !has_h5py {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run the h5py check"
-        );
-        eprintln!("SKIPPED the h5py branch check: python3 with h5py is not available");
+    let Some(py) = read_with_h5py(path, "h5py branch check") else {
         return;
-    }
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_run.py");
-    let out = Command::new("python3")
-        .arg(script)
-        .arg(path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let py: Value = serde_json::from_slice(&out.stdout).unwrap();
+    };
     let branch = py["branch"].as_object().unwrap();
     assert!(branch.len() > StateScalars::NAMES.len() - 2, "{branch:?}");
     let mut compared = 0;
