@@ -229,15 +229,7 @@ pub fn collect(dir: &Path, index: &Index) -> Result<(Table, Vec<String>)> {
                 let mut row = base.clone();
                 set(&mut row, "kind", Cell::Text(kind.into()));
                 set(&mut row, "state", num(get("state_before", i)));
-                for name in [
-                    "vbar",
-                    "energy",
-                    "bending",
-                    "strain",
-                    "tension",
-                    "strain_tension",
-                    "pressure",
-                ] {
+                for name in ReducedScalars::NAMES {
                     set(&mut row, name, num(get(name, i)));
                 }
                 rows.push(row);
