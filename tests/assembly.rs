@@ -179,7 +179,7 @@ fn strain_vanishes_on_the_reference_and_its_rigid_motions() {
     let v = composite(3, 0.15, 1e-3);
     let x0 = v.mesh.vertices.clone();
     let e0 = v.energies(&x0);
-    let scale = v.young_modulus * e0.solid_area;
+    let scale = v.young_modulus() * e0.solid_area;
     assert!(
         e0.strain.abs() < 1e-14 * scale,
         "strain at reference {}",
@@ -204,7 +204,7 @@ fn strain_vanishes_on_the_reference_and_its_rigid_motions() {
 fn uniform_stretch_gives_the_analytic_svk_energy() {
     // g = (1+s)² G  ⇒  ε = e I with e = ((1+s)² − 1)/2 and W = Y e² / (1 − ν).
     let v = composite(3, 0.15, 1e-2);
-    let (y, nu) = (v.young_modulus, v.parameters.poisson);
+    let (y, nu) = (v.young_modulus(), v.parameters().poisson);
     let a0 = v.solid.as_ref().unwrap().reference_area;
     for s in [1e-3, 0.05, -0.1] {
         let x: Vec<Vector3<f64>> = v

@@ -44,9 +44,9 @@ fn check_element<const N: usize>(v: &Vesicle, x: &[Vector3<f64>], e: usize) -> u
     assert_eq!(3 * ctrl.len(), N);
     let xe = SVector::<f64, N>::from_fn(|k, _| x[ctrl[k / 3] as usize][k % 3]);
     let solid = v.solid.as_ref().is_some_and(|s| s.is_solid[e]);
-    let c0 = v.parameters.spontaneous_curvature / v.reduced.radius;
-    let modulus = if solid { v.parameters.beta } else { 1.0 };
-    let (young, nu) = (v.young_modulus, v.parameters.poisson);
+    let c0 = v.parameters().spontaneous_curvature / v.reduced.radius;
+    let modulus = if solid { v.parameters().beta } else { 1.0 };
+    let (young, nu) = (v.young_modulus(), v.parameters().poisson);
     let names = v.term_names();
     let mut checked = 0;
     for (t, term) in v.terms.iter().enumerate() {

@@ -103,7 +103,7 @@ fn constant_strain_has_the_same_energy_under_both_rules() {
     let (ef, er) = (full.energies(&x).strain, reduced.energies(&x).strain);
     // The exact value: W of the plane strain E = ½(FᵀF − I) times A_s0.
     let e = 0.5 * (stretch.transpose() * stretch - Matrix3::identity());
-    let (nu, young) = (full.parameters.poisson, full.young_modulus);
+    let (nu, young) = (full.parameters().poisson, full.young_modulus());
     let e2 = e.fixed_view::<2, 2>(0, 0);
     let w = young / (2.0 * (1.0 + nu)) * ((e2 * e2).trace() + nu / (1.0 - nu) * e2.trace().powi(2));
     let exact = w * solid.reference_area;

@@ -165,7 +165,7 @@ fn composite_from_the_flat_cap_converges_at_tbar_1e_1_through_its_saddle() {
     let strain = eq.energies.solid_area / solid - 1.0;
     // The soft solid (Y = 100/R²) is squeezed by γ̄ ≈ −5.5: ≈ 7% less area, as
     // linear elasticity predicts.
-    let expected = 2.0 * eq.state.tension * (1.0 - v.parameters.poisson) / v.young_modulus;
+    let expected = 2.0 * eq.state.tension * (1.0 - v.parameters().poisson) / v.young_modulus();
     assert!(
         (strain - expected).abs() < 0.1 * expected.abs(),
         "{strain} vs {expected}"

@@ -75,8 +75,8 @@ pub fn run(args: &EnergyArgs, layers: &Layers) -> Result<Report> {
         "solid_faces",
         vesicle.solid.as_ref().map_or(0, |s| s.n_solid_elements()),
     )?;
-    report.put("young_modulus", vesicle.young_modulus)?;
-    report.put("parameters", vesicle.parameters)?;
+    report.put("young_modulus", vesicle.young_modulus())?;
+    report.put("parameters", vesicle.parameters())?;
     report.put("wall_s", wall_s)?;
 
     if args.check_derivatives {

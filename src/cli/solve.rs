@@ -813,7 +813,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         linear_solver_json(analysis, work, Some(iterations)),
     )?;
     report.put("total_s", total_s)?;
-    report.put("parameters", vesicle.parameters)?;
+    report.put("parameters", vesicle.parameters())?;
     report.put("settings", settings)?;
     Ok(report)
 }
@@ -916,7 +916,7 @@ fn single_report(
         "linear_solver",
         linear_solver_json(analysis, work, Some(solved.scalars.iterations)),
     )?;
-    report.put("parameters", vesicle.parameters)?;
+    report.put("parameters", vesicle.parameters())?;
     report.put("settings", settings)?;
     Ok(report)
 }

@@ -403,7 +403,7 @@ impl RunHeader {
             program_version: env!("CARGO_PKG_VERSION").to_string(),
             git_commit: env!("VESICLE_GIT_COMMIT").to_string(),
             command_line: command_line(),
-            parameters: vesicle.parameters,
+            parameters: vesicle.parameters(),
             mesh_name,
             mesh_level: (0..=12).find(|&l| 10 * 4usize.pow(l) + 2 == n),
             refinements: vesicle.refinements,

@@ -57,12 +57,14 @@ use std::sync::Arc;
 
 pub mod check;
 pub mod error;
+pub mod parameter;
 pub mod rim;
 pub mod sampled;
 pub mod state;
 pub mod vesicle;
 
 pub use error::ModelError;
+pub use parameter::{Moduli, ModuliValues, Parameter};
 pub use sampled::{SampledSurface, SurfaceSampler};
 pub use state::{limit_normals, lumped_areas, ReducedScalars, State, Targets};
 pub use vesicle::{
@@ -198,10 +200,10 @@ impl SolidPart {
     }
 }
 
-/// Helfrich bending on all elements, with the solid's modulus on solid elements.
+/// Helfrich bending on all elements, `B_f = 1` on fluid and the solid's modulus on
+/// solid elements, with the shared spontaneous curvature ([`Moduli`]).
 pub struct Bending {
-    pub fluid: Helfrich,
-    pub solid: Helfrich,
+    pub moduli: Arc<Moduli>,
     pub is_solid: Option<Arc<SolidPart>>,
 }
 
@@ -210,7 +212,7 @@ impl Integrand for Bending {
         true
     }
     fn slots(&self) -> Range<usize> {
-        self.fluid.slots()
+        Helfrich::new(1.0).slots()
     }
     #[inline]
     fn accumulate(
@@ -222,17 +224,29 @@ impl Integrand for Bending {
         scale: f64,
         out: &mut DensityDerivs,
     ) {
-        match &self.is_solid {
-            Some(solid) if solid.is_solid[e] => self.solid.accumulate(jet, order, scale, out),
-            _ => self.fluid.accumulate(jet, order, scale, out),
-        }
+        let modulus = match &self.is_solid {
+            Some(solid) if solid.is_solid[e] => self.moduli.bending_solid(),
+            _ => 1.0,
+        };
+        Helfrich::with_spontaneous_curvature(modulus, self.moduli.spontaneous_curvature())
+            .accumulate(jet, order, scale, out)
     }
 }
 
-/// St Venant–Kirchhoff membrane energy of the solid elements.
+/// St Venant–Kirchhoff membrane energy of the solid elements, with the shared Y and
+/// ν ([`Moduli`]).
 pub struct Membrane {
-    pub material: SvkMaterial,
+    pub moduli: Arc<Moduli>,
     pub solid: Arc<SolidPart>,
+}
+
+impl Membrane {
+    pub fn material(&self) -> SvkMaterial {
+        SvkMaterial {
+            young: self.moduli.young(),
+            poisson: self.moduli.poisson(),
+        }
+    }
 }
 
 /// Index of the membrane's reduced rule among the surfaces of an assembly
@@ -263,7 +277,7 @@ impl Integrand for Membrane {
         scale: f64,
         out: &mut DensityDerivs,
     ) {
-        SvkMembrane::new(self.material, *self.solid.membrane_metric(e, q))
+        SvkMembrane::new(self.material(), *self.solid.membrane_metric(e, q))
             .accumulate(jet, order, scale, out)
     }
 }

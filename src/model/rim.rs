@@ -35,7 +35,7 @@ impl RimFidelity {
         let Some(solid) = &vesicle.solid else {
             return Ok(None);
         };
-        let Some(phi) = vesicle.parameters.solid_fraction else {
+        let Some(phi) = vesicle.parameters().solid_fraction else {
             return Ok(None);
         };
         let cap_height = 1.0 - 2.0 * crate::mesh::solid::cap_fraction_of(phi);

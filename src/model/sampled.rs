@@ -146,8 +146,8 @@ impl SurfaceSampler {
             sites,
             extraordinary,
             material: SvkMaterial {
-                young: vesicle.young_modulus,
-                poisson: vesicle.parameters.poisson,
+                young: vesicle.young_modulus(),
+                poisson: vesicle.parameters().poisson,
             },
         })
     }

@@ -74,7 +74,7 @@ impl ReducedScalars {
             bending: r.energy(energies.bending),
             strain: r.energy(energies.strain),
             tension,
-            strain_tension: vesicle.parameters.strain_tension(tension),
+            strain_tension: vesicle.parameters().strain_tension(tension),
             pressure: r.pressure(state.pressure),
         }
     }

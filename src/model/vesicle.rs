@@ -31,17 +31,20 @@
 //! spontaneous curvature `c0 = c̄0 / R` (on fluid and solid alike).
 
 use super::error::{ModelError, Result};
-use super::{area_of, enclosed_volume, Bending, Membrane, Reduced, SolidPart, State};
+use super::{
+    area_of, enclosed_volume, Bending, Membrane, Moduli, ModuliValues, Parameter, Reduced,
+    SolidPart, State,
+};
 use crate::assembly::{Assembler, Assembly, Integrand};
-use crate::checks::{check_open_range, OutOfRange};
-use crate::energy::{Helfrich, Order, SvkMaterial};
+use crate::checks::check_open_range;
+use crate::energy::Order;
 use crate::mesh::solid::{cap_fraction_of, solid_fraction_of_cap};
 use crate::mesh::{flat_cap, SolidDomain, SolidError, TriMesh};
 use crate::subdivision::refine::{loop_subdivide, subdivide_points};
 use crate::subdivision::SurfaceIntegrals;
 use crate::subdivision::{LoopSurface, TriangleRule};
 use nalgebra::Vector3;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Checks Φ against its range (0, 1/3) (see the module doc for the upper bound).
 pub fn check_solid_fraction(phi: f64) -> Result<f64> {
@@ -199,18 +202,12 @@ impl Parameters {
     pub fn validate(&self) -> Result<()> {
         if let Some(phi) = self.solid_fraction {
             check_solid_fraction(phi)?;
-            check_open_range("tbar", self.tbar, 0.0, 10.0 + f64::EPSILON, "(0, 10]")?;
-            check_open_range("beta", self.beta, 0.0, 1e4, "(0, 1e4)")?;
-            check_open_range("poisson", self.poisson, -1.0, 1.0, "(-1, 1)")?;
+            for p in [Parameter::Tbar, Parameter::Beta, Parameter::Poisson] {
+                p.check(p.name(), p.of(self).unwrap_or(f64::NAN))?;
+            }
         }
-        if !self.spontaneous_curvature.is_finite() {
-            return Err(OutOfRange::new(
-                "spontaneous_curvature",
-                self.spontaneous_curvature,
-                "any finite number",
-            )
-            .into());
-        }
+        let c0 = Parameter::SpontaneousCurvature;
+        c0.check(c0.name(), self.spontaneous_curvature)?;
         TriangleRule::dunavant(self.quadrature_degree)?;
         Ok(())
     }
@@ -238,7 +235,11 @@ pub struct Energies {
 
 /// A discretized vesicle (see the module doc).
 pub struct Vesicle {
-    pub parameters: Parameters,
+    /// The parameters in force: those it was built with unless
+    /// [`Vesicle::set_parameter`] changed one ([`Vesicle::parameters`]).
+    parameters: Mutex<Parameters>,
+    /// The moduli of `parameters`, read by the integrands.
+    moduli: Arc<Moduli>,
     /// The control mesh (connectivity and the initial control points).
     pub mesh: TriMesh,
     pub surface: LoopSurface,
@@ -252,8 +253,6 @@ pub struct Vesicle {
     pub reduced: Reduced,
     /// A_f0: the fluid area held fixed.
     pub fluid_area_target: f64,
-    /// Y, the solid's 2D Young modulus (0 for a pure fluid).
-    pub young_modulus: f64,
     /// Global Loop subdivisions of the control net since it was built on the input
     /// mesh ([`Vesicle::refined`]); part of the recipe.
     pub refinements: u32,
@@ -296,7 +295,7 @@ impl Vesicle {
             )),
             None => None,
         };
-        Self::on_control_net(mesh, solid, self.parameters, self.refinements + 1)
+        Self::on_control_net(mesh, solid, self.parameters(), self.refinements + 1)
     }
 
     /// This vesicle refined ([`Self::refined`]) and `state` carried onto the finer
@@ -349,29 +348,23 @@ impl Vesicle {
             }
         };
         let reduced = Reduced::new(1.0, total_area);
-        let c0 = parameters.spontaneous_curvature / reduced.radius;
-        let bending_solid = parameters.beta;
-        let young_modulus = if solid.is_some() {
-            reduced.young_modulus(bending_solid, parameters.tbar)
-        } else {
-            0.0
-        };
+        let moduli = Arc::new(Moduli::new(ModuliValues::of(
+            &parameters,
+            &reduced,
+            solid.is_some(),
+        )));
         let mut terms: Vec<Box<dyn Integrand + Send>> = Vec::new();
         let mut push = |t: Box<dyn Integrand + Send>| {
             terms.push(t);
             terms.len() - 1
         };
         let bending = push(Box::new(Bending {
-            fluid: Helfrich::with_spontaneous_curvature(1.0, c0),
-            solid: Helfrich::with_spontaneous_curvature(bending_solid, c0),
+            moduli: moduli.clone(),
             is_solid: solid.clone(),
         }));
         let strain = solid.as_ref().map(|s| {
             push(Box::new(Membrane {
-                material: SvkMaterial {
-                    young: young_modulus,
-                    poisson: parameters.poisson,
-                },
+                moduli: moduli.clone(),
                 solid: s.clone(),
             }))
         });
@@ -381,7 +374,8 @@ impl Vesicle {
             .map(|s| push(Box::new(area_of(Some(s), true))));
         let volume = push(Box::new(enclosed_volume()));
         Ok(Vesicle {
-            parameters,
+            parameters: Mutex::new(parameters),
+            moduli,
             mesh,
             surface,
             membrane_surface,
@@ -397,9 +391,45 @@ impl Vesicle {
             },
             reduced,
             fluid_area_target,
-            young_modulus,
             refinements,
         })
+    }
+
+    /// The parameters in force (module doc of [`super::parameter`]).
+    pub fn parameters(&self) -> Parameters {
+        *self.parameters.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Y, the solid's 2D Young modulus in force (0 for a pure fluid).
+    pub fn young_modulus(&self) -> f64 {
+        self.moduli.young()
+    }
+
+    /// Changes one material parameter in place: the moduli every later assembly
+    /// uses, and [`Self::parameters`]. Refused for v̄ (a constraint target, see
+    /// [`super::Targets`]), for a solid's parameter on a pure fluid, and outside the
+    /// parameter's range (the error names it and the range). Not to be called while
+    /// another thread assembles this vesicle.
+    pub fn set_parameter(&self, parameter: Parameter, value: f64) -> Result<()> {
+        if parameter == Parameter::Vbar {
+            return Err(ModelError::Choice {
+                field: "parameter",
+                value: "vbar".into(),
+                allowed: "a material parameter (v̄ is the volume target, not a modulus)",
+            });
+        }
+        if parameter.needs_solid() && self.solid.is_none() {
+            return Err(ModelError::Missing {
+                field: "solid_fraction",
+                how: "a composite vesicle (--solid-fraction PHI): a pure fluid has no solid to vary t̄, β or ν of",
+            });
+        }
+        parameter.check(parameter.name(), value)?;
+        let mut p = self.parameters.lock().unwrap_or_else(|e| e.into_inner());
+        parameter.set(&mut p, value);
+        self.moduli
+            .set(ModuliValues::of(&p, &self.reduced, self.solid.is_some()));
+        Ok(())
     }
 
     pub fn n_vertices(&self) -> usize {

@@ -287,7 +287,7 @@ pub fn composite_states(level: u32, tbars: &[f64], vbars: &[f64]) -> Result<Sect
                 // the negative tension; it must then match linear elasticity (the
                 // isotropic areal strain 2γ(1 − ν)/Y) instead of the 1% bound.
                 let elastic =
-                    2.0 * row.eq.state.tension * (1.0 - parameters.poisson) / vesicle.young_modulus;
+                    2.0 * row.eq.state.tension * (1.0 - parameters.poisson) / vesicle.young_modulus();
                 if area_error.abs() > 1e-2 && (area_error - elastic).abs() > 0.15 * elastic.abs() {
                     passed = false;
                 }

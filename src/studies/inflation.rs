@@ -243,7 +243,7 @@ struct Level<'a> {
 impl<'a> Level<'a> {
     fn new(vesicle: &'a Vesicle, level: u32) -> Result<Self> {
         let settings = NewtonSettings {
-            tolerance: tolerance_of(level, vesicle.parameters.tbar),
+            tolerance: tolerance_of(level, vesicle.parameters().tbar),
             ..NewtonSettings::default()
         };
         Ok(Level {
@@ -356,7 +356,7 @@ impl Recorder {
             format!("icosphere-{START_LEVEL}"),
             "flat-cap".into(),
             None,
-            tolerance_of(level, vesicle.parameters.tbar),
+            tolerance_of(level, vesicle.parameters().tbar),
             NewtonSettings::default().max_iterations,
         );
         let sampler = SurfaceSampler::new(vesicle)?;

@@ -237,7 +237,7 @@ impl Measured {
         // A soft solid is squeezed measurably by a negative tension: it must then
         // match linear elasticity (isotropic areal strain 2γ(1 − ν)/Y).
         let elastic = if vesicle.solid.is_some() {
-            2.0 * eq.state.tension * (1.0 - vesicle.parameters.poisson) / vesicle.young_modulus
+            2.0 * eq.state.tension * (1.0 - vesicle.parameters().poisson) / vesicle.young_modulus()
         } else {
             0.0
         };
@@ -322,7 +322,7 @@ impl CaseOutcome {
 
 /// Y R²/B_f.
 fn reduced_young(vesicle: &Vesicle) -> f64 {
-    vesicle.young_modulus * vesicle.reduced.radius.powi(2) / vesicle.reduced.bending_fluid
+    vesicle.young_modulus() * vesicle.reduced.radius.powi(2) / vesicle.reduced.bending_fluid
 }
 
 /// Newton steps of a residual history.
