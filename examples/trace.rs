@@ -10,7 +10,7 @@ use vesicle::io::run_file::{RunHeader, RunMesh, RunWriter, SpecialPointRecord, S
 use vesicle::mesh::icosphere;
 use vesicle::model::{Parameters, SurfaceSampler, Targets, Vesicle};
 use vesicle::numerics::continuation::{Flow, Settings, Sign};
-use vesicle::solve::trace::{trace_vesicle, Departure};
+use vesicle::solve::trace::{trace_vesicle, Continued, Departure};
 use vesicle::solve::{Mode, NewtonSettings, NewtonSolver};
 
 fn main() -> vesicle::error::Result<()> {
@@ -51,9 +51,10 @@ fn main() -> vesicle::error::Result<()> {
     };
     let trace = trace_vesicle(
         &mut solver,
+        Continued::VBAR,
         Departure::State {
             start: &first,
-            vbar0,
+            lambda0: vbar0,
             direction: Sign::Minus,
         },
         continuation,
@@ -61,7 +62,13 @@ fn main() -> vesicle::error::Result<()> {
         true,
         |s| {
             for p in s.special_points {
-                let record = SpecialPointRecord::located(&vesicle, p, &s.equilibrium.anchor, 0);
+                let record = SpecialPointRecord::located(
+                    &vesicle,
+                    &Continued::VBAR,
+                    p,
+                    &s.equilibrium.anchor,
+                    0,
+                )?;
                 writer.append_special_point(&record)?;
             }
             let record = StateRecord::new(&vesicle, &sampler, s.equilibrium, s.vbar)?;

@@ -472,6 +472,9 @@ pub(super) fn origin(
             // The last state with its stabilization (a trace continues from it exactly).
             let start = if n > 0 {
                 let last = run.state(n - 1)?;
+                if let Some((parameter, value)) = run.state_parameter(&last)? {
+                    vesicle.set_parameter(parameter, value)?;
+                }
                 StartState::Stored(last.state, last.anchor, last.scalars.vbar_target)
             } else {
                 StartState::Exact(run.start()?)
@@ -511,6 +514,10 @@ pub(super) fn origin(
             };
             let stored = run.state(k)?;
             let (input, mut vesicle) = run_origin(inputs, &run)?;
+            // A state of a trace in a material parameter was solved at its own value.
+            if let Some((parameter, value)) = run.state_parameter(&stored)? {
+                vesicle.set_parameter(parameter, value)?;
+            }
             let start = if args.refine == 0 {
                 StartState::Stored(stored.state, stored.anchor, stored.scalars.vbar_target)
             } else {

@@ -47,10 +47,10 @@ use vesicle::io::run_file::{
 };
 use vesicle::io::Scene;
 use vesicle::model::Targets;
-use vesicle::model::{check_reduced_volume, SurfaceSampler};
+use vesicle::model::{check_reduced_volume, Parameter, SurfaceSampler};
 use vesicle::numerics::continuation::{Flow, Settings, Sign, SwitchDirection};
 use vesicle::solve::newton::NewtonSolver;
-use vesicle::solve::trace::{trace_vesicle, Departure, TracedState};
+use vesicle::solve::trace::{trace_vesicle, Continued, Departure, TracedState};
 
 #[derive(Args, Debug)]
 pub struct TraceArgs {
@@ -59,9 +59,26 @@ pub struct TraceArgs {
     /// Start from a stored state RUN.h5[:STATE] (same as --init RUN.h5[:STATE]).
     #[arg(long, value_name = "RUN.h5[:STATE]", conflicts_with = "init")]
     from: Option<String>,
-    /// Trace until v̄ passes this value, in (0, 1] (up to 1.1 with a solid, whose area stretches).
-    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    /// Trace until v̄ passes this value, in (0, 1] (up to 1.1 with a solid, whose area
+    /// stretches); the same as --parameter vbar --end V.
+    #[arg(
+        long,
+        value_name = "V",
+        allow_negative_numbers = true,
+        conflicts_with = "end"
+    )]
     vbar_end: Option<f64>,
+    /// The parameter to trace in: vbar, tbar, beta, nu or spontaneous-curvature (any
+    /// but vbar at the fixed start v̄) [default: vbar].
+    #[arg(long, value_name = "NAME")]
+    parameter: Option<String>,
+    /// Trace until the parameter passes this value (in its range: t̄ in (0, 10], β in
+    /// (0, 1e4), ν in (-1, 1)).
+    #[arg(long, value_name = "VALUE", allow_negative_numbers = true)]
+    end: Option<f64>,
+    /// Continue in ln(parameter) (t̄ and β only): steps uniform over decades.
+    #[arg(long)]
+    log: bool,
     /// Accepted steps to take (default: until --vbar-end, at most 1000).
     #[arg(long, value_name = "N")]
     steps: Option<usize>,
@@ -191,14 +208,38 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     if args.branch_point.is_some() && vbar0.is_some() {
         return Err(refused("vbar", "given", "none with --branch-point (the point's v̄)").into());
     }
-    let vbar_end = args
-        .vbar_end
-        .map(|v| check_reduced_volume("vbar_end", v, None))
-        .transpose()?;
-    if vbar_end.is_none() && args.steps.is_none() {
+    let parameter = match args.parameter.as_deref() {
+        Some(name) => name.parse::<Parameter>().map_err(Error::from)?,
+        None => Parameter::Vbar,
+    };
+    if args.vbar_end.is_some() && parameter != Parameter::Vbar {
+        return Err(refused(
+            "vbar_end",
+            format!("given with --parameter {parameter}"),
+            "only for a trace in vbar (use --end VALUE)",
+        )
+        .into());
+    }
+    if args.log && !parameter.may_be_logarithmic() {
+        Continued::new(parameter, true, f64::NAN).map_err(Error::from)?;
+    }
+    if parameter != Parameter::Vbar && (resuming || args.branch_point.is_some()) {
+        return Err(refused(
+            "parameter",
+            parameter,
+            "vbar with --resume or --branch-point (a trace in another parameter is started from a state)",
+        )
+        .into());
+    }
+    let end = match (parameter, args.vbar_end.or(args.end)) {
+        (Parameter::Vbar, Some(v)) => Some(check_reduced_volume("vbar_end", v, None)?),
+        (p, Some(v)) => Some(p.check(end_field(p), v).map_err(Error::from)?),
+        (_, None) => None,
+    };
+    if end.is_none() && args.steps.is_none() {
         return Err(Error::Missing {
-            field: "vbar_end",
-            how: "--vbar-end V or --steps N",
+            field: "end",
+            how: "--end VALUE (--vbar-end V in v̄) or --steps N",
         }
         .into());
     }
@@ -207,13 +248,25 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     }
     let tolerance = check_open_range("tolerance", inputs.tolerance, 0.0, 1.0, "(0, 1)")?;
     let max_iterations = inputs.max_iterations;
+    // λ's range: v̄ stops past 1 as it always has, another parameter at its range.
+    let (lambda_min, lambda_max) = match parameter {
+        Parameter::Vbar => (f64::NEG_INFINITY, 1.0),
+        p => {
+            let (lo, hi) = p.bounds();
+            match args.log {
+                true => (lo.ln(), hi.ln()),
+                false => (lo, hi),
+            }
+        }
+    };
     let mut settings = Settings {
         ds: args.ds,
         ds_min: args.ds_min,
         ds_max: args.ds_max,
         tolerance,
         max_steps: args.steps.unwrap_or(1000),
-        lambda_max: 1.0,
+        lambda_min,
+        lambda_max,
         // Both vectors of an O(2) pair split by the mesh (module doc).
         null_space_dimension: 2,
         ..Settings::default()
@@ -285,9 +338,23 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     };
     let has_solid = Some(vesicle.solid.is_some());
     check_reduced_volume("vbar", vbar0, has_solid)?;
-    if let Some(end) = vbar_end {
-        check_reduced_volume("vbar_end", end, has_solid)?;
+    if parameter == Parameter::Vbar {
+        if let Some(end) = end {
+            check_reduced_volume("vbar_end", end, has_solid)?;
+        }
     }
+    if parameter.needs_solid() && vesicle.solid.is_none() {
+        return Err(refused(
+            "parameter",
+            parameter,
+            "vbar or spontaneous-curvature for a pure fluid (t̄, β and ν are the solid's)",
+        )
+        .into());
+    }
+    let continued = Continued::new(parameter, args.log, vbar0).map_err(Error::from)?;
+    // The parameter's value at the start (v̄ itself, or the vesicle's).
+    let p0 = parameter.of(&vesicle.parameters()).unwrap_or(vbar0);
+    let lambda0 = continued.lambda(p0);
     let start_eq = match (&branch_point, &stored) {
         (Some(_), _) => None,
         (None, Some((anchor, v))) if *v == vbar0 => {
@@ -295,13 +362,13 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         }
         (None, _) => Some(solver.solve(current.clone(), Targets::at(vesicle, vbar0))?),
     };
-    let direction = match (vbar_end, resuming) {
-        (_, true) => resumed_direction(out, vbar_end, vbar0)?,
-        (Some(end), false) if end < vbar0 => Sign::Minus,
+    let direction = match (end, resuming) {
+        (_, true) => resumed_direction(out, end, vbar0)?,
+        (Some(end), false) if end < p0 => Sign::Minus,
         (Some(_), false) => Sign::Plus,
         (None, false) => Sign::Minus,
     };
-    match (vbar_end, direction) {
+    match (end.map(|e| continued.lambda(e)), direction) {
         (Some(end), Sign::Minus) => settings.lambda_min = end,
         (Some(end), Sign::Plus) => settings.lambda_max = end,
         (None, _) => {}
@@ -333,6 +400,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             solve.force,
         )?
     };
+    writer.set_continued(parameter, args.log)?;
     writer.begin_trace_segment(&TraceSegment {
         first_state: writer.n_states(),
         command_line: command_line(),
@@ -349,7 +417,14 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
                 state.map_or("last".into(), |k| k.to_string()),
                 shown(path)
             ),
-            (None, _) => format!("{} start at v̄ = {vbar0}", origin.init),
+            (None, _) if parameter == Parameter::Vbar => {
+                format!("{} start at v̄ = {vbar0}", origin.init)
+            }
+            (None, _) => format!(
+                "{} start at v̄ = {vbar0}, {} = {p0}",
+                origin.init,
+                parameter.name()
+            ),
         },
         from_run: match &start {
             Some(Start::Run { path, .. }) => Some(path.clone()),
@@ -358,7 +433,10 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         ds: settings.ds,
         ds_min: settings.ds_min,
         ds_max: settings.ds_max,
-        vbar_end,
+        vbar_end: end.filter(|_| parameter == Parameter::Vbar),
+        parameter,
+        logarithmic: args.log,
+        parameter_end: end.filter(|_| parameter != Parameter::Vbar),
         max_steps: Some(settings.max_steps),
         resumed: resuming,
         settings: serde_json::to_string(&settings).map_err(Error::from)?,
@@ -389,13 +467,14 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         },
         (_, _, Some(eq)) => Departure::State {
             start: eq,
-            vbar0,
+            lambda0,
             direction,
         },
         _ => unreachable!("a start state or a branch point"),
     };
     let trace = trace_vesicle(
         &mut solver,
+        continued,
         departure,
         settings,
         trace_stiffness,
@@ -408,19 +487,25 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             for p in s.special_points {
                 let record = SpecialPointRecord::located(
                     vesicle,
+                    &continued,
                     p,
                     &s.equilibrium.anchor,
                     last_index.unwrap_or(0),
-                );
+                )
+                .map_err(Error::from)?;
                 let index = writer.append_special_point(&record)?;
                 let sc = &record.scalars;
+                let (name, value, error) = match &sc.parameter {
+                    Some(v) => (v.parameter.name(), v.value, v.error),
+                    None => ("v̄", sc.vbar, sc.vbar_error),
+                };
                 let _ = writeln!(
                     std::io::stderr(),
-                    "{:?} {index} at v̄ = {:.8} (± {:.1e}): Ē = {:.10}  γ̄ = {:.6e}  \
+                    "{:?} {index} at {name} = {:.8} (± {:.1e}): Ē = {:.10}  γ̄ = {:.6e}  \
                      n_neg {} → {}  eigenvalue {}",
                     sc.kind,
-                    sc.vbar,
-                    sc.vbar_error,
+                    value,
+                    error,
                     sc.energy,
                     sc.tension,
                     count(sc.n_neg_before),
@@ -437,10 +522,17 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
                 entry["null_eigenvalues"] = record.null_eigenvalues.clone().into();
                 located.push((sc.kind, entry));
             }
+            // The special points' measurements moved the parameter: back to the state's.
+            continued.apply(vesicle, s.lambda).map_err(Error::from)?;
             let mut record = StateRecord::new(vesicle, &sampler, s.equilibrium, s.vbar)?;
             record
                 .extra_scalars
                 .push(("arclength".into(), Scalar::Float(arclength0 + s.arclength)));
+            if parameter != Parameter::Vbar {
+                record
+                    .extra_scalars
+                    .push((parameter.name().into(), Scalar::Float(s.parameter)));
+            }
             if let Some((count, stability)) = spectrum.as_mut() {
                 let lowest = stability
                     .lowest(&s.equilibrium.state, *count, None)
@@ -459,9 +551,13 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
                 step_s.push(last_state.elapsed().as_secs_f64());
             }
             last_state = std::time::Instant::now();
+            let shown_parameter = match parameter {
+                Parameter::Vbar => String::new(),
+                p => format!("{} = {:.8e}  ", p.name(), s.parameter),
+            };
             let _ = writeln!(
                 std::io::stderr(),
-                "state {k}: step {}  v̄ = {:.8}  Ē = {:.10}  γ̄ = {:.6e}  n_neg = {}  ds = {:.3e}  \
+                "state {k}: step {}  {shown_parameter}v̄ = {:.8}  Ē = {:.10}  γ̄ = {:.6e}  n_neg = {}  ds = {:.3e}  \
                  {} Newton iterations",
                 s.step,
                 s.vbar,
@@ -479,8 +575,9 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             if let Some(why) = &p.rejection {
                 let _ = writeln!(
                     std::io::stderr(),
-                    "  rejected: step from v̄ = {:.8} with ds = {:.3e}: {why}",
-                    p.lambda,
+                    "  rejected: step from {} = {:.8} with ds = {:.3e}: {why}",
+                    parameter.name(),
+                    continued.value(p.lambda),
                     p.ds
                 );
             }
@@ -508,8 +605,17 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         ),
         None => format!("{vbar0} ({} start)", origin.init),
     };
+    let in_what = match (parameter, args.log) {
+        (Parameter::Vbar, _) => "v̄".to_string(),
+        (p, false) => format!("{} at v̄ = {vbar0}", p.name()),
+        (p, true) => format!("ln {} at v̄ = {vbar0}", p.name()),
+    };
+    let from = match parameter {
+        Parameter::Vbar => from,
+        p => format!("{} = {p0}, {from}", p.name()),
+    };
     let mut report = Report::new(format!(
-        "trace of {} in v̄ from {from}; energies reduced by 8πB_f",
+        "trace of {} in {in_what} from {from}; energies reduced by 8πB_f",
         origin.mesh_name
     ));
     report.put("out", shown(out))?;
@@ -517,10 +623,31 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     report.put("accepted_steps", trace.accepted_steps)?;
     report.put("rejected_steps", trace.rejected_steps)?;
     let iterations = newton_iterations.iter().sum();
+    let iterations_max = newton_iterations.iter().max().copied();
+    let steps_taken = newton_iterations.len();
     report.put("newton_iterations", newton_iterations)?;
     report.put("step_s", step_s)?;
-    report.put("vbar_first", trace.states.first().map(|s| s.lambda))?;
-    report.put("vbar_last", trace.states.last().map(|s| s.lambda))?;
+    report.put("parameter", parameter.name())?;
+    report.put("logarithmic", args.log)?;
+    let first = trace.states.first().map(|s| continued.value(s.lambda));
+    let last = trace.states.last().map(|s| continued.value(s.lambda));
+    match parameter {
+        Parameter::Vbar => {
+            report.put("vbar_first", first)?;
+            report.put("vbar_last", last)?;
+        }
+        _ => {
+            report.put("vbar", vbar0)?;
+            report.put("parameter_first", first)?;
+            report.put("parameter_last", last)?;
+            let mean = match steps_taken {
+                0 => None,
+                n => Some(iterations as f64 / n as f64),
+            };
+            report.put("newton_iterations_mean", mean)?;
+            report.put("newton_iterations_max", iterations_max)?;
+        }
+    }
     report.put("stop", trace.stop)?;
     let of_kind = |kind| {
         located
@@ -547,6 +674,17 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     )?;
     report.put("settings", settings)?;
     Ok(report)
+}
+
+/// The field naming a parameter's end value in errors.
+fn end_field(p: Parameter) -> &'static str {
+    match p {
+        Parameter::Vbar => "vbar_end",
+        Parameter::Tbar => "end (tbar)",
+        Parameter::Beta => "end (beta)",
+        Parameter::Poisson => "end (nu)",
+        Parameter::SpontaneousCurvature => "end (spontaneous-curvature)",
+    }
 }
 
 fn count(n: Option<usize>) -> String {

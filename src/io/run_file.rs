@@ -69,14 +69,16 @@ mod special_points;
 pub use meaning::{meaning, Meaning, CATALOGUE, QUANTITIES};
 pub use provenance::{relative_path, TraceSegment, TRACE_SEGMENTS};
 pub use special_points::{
-    SpecialPointKind, SpecialPointRecord, SpecialScalars, SPECIAL_POINT_STATES,
+    ParameterValue, SpecialPointKind, SpecialPointRecord, SpecialScalars, SPECIAL_POINT_STATES,
 };
 
 use super::xdmf::{self, XdmfLayout};
 use super::{temporary_beside, write_atomically};
 use crate::io::IoError;
 use crate::mesh::TriMesh;
-use crate::model::{MembraneQuadrature, Parameters, SampledSurface, SurfaceSampler, Vesicle};
+use crate::model::{
+    MembraneQuadrature, ModelError, Parameter, Parameters, SampledSurface, SurfaceSampler, Vesicle,
+};
 use crate::model::{ReducedScalars, State};
 use crate::solve::newton::{Anchor, Equilibrium};
 use h5::types::VarLenUnicode;
@@ -642,6 +644,27 @@ fn get_opt<T: h5::H5Type>(loc: &h5::Location, name: &str) -> h5::Result<Option<T
     }
 }
 
+/// The `/branch` attributes of [`RunFile::continued`].
+fn continued_of(branch: &h5::Group) -> h5::Result<(Parameter, bool)> {
+    let parameter = match get_opt_str(branch, "continuation_parameter")? {
+        Some(name) => name
+            .parse()
+            .map_err(|e: ModelError| h5::Error::from(e.to_string()))?,
+        None => Parameter::Vbar,
+    };
+    let log = get_opt::<u8>(branch, "continuation_logarithmic")?.unwrap_or(0) != 0;
+    Ok((parameter, log))
+}
+
+/// A string attribute if present.
+fn get_opt_str(loc: &h5::Location, name: &str) -> h5::Result<Option<String>> {
+    if attr_names(loc).iter().any(|n| n == name) {
+        get_str(loc, name).map(Some)
+    } else {
+        Ok(None)
+    }
+}
+
 /// Attributes of a state group that are not scalars of the state.
 const STATE_MULTIPLIERS: [&str; 4] = ["gamma", "P", "anchor_theta", "anchor_mean_diagonal"];
 
@@ -818,6 +841,36 @@ impl RunWriter {
         }
         self.write_sidecar()?;
         Ok(k)
+    }
+
+    /// Records on `/branch` what the trace continues in (attributes
+    /// `continuation_parameter`, `continuation_logarithmic`; module doc). Refused when
+    /// the table already follows another parameter (a resume must continue in the same
+    /// one), before anything is written.
+    pub fn set_continued(&self, parameter: Parameter, logarithmic: bool) -> crate::io::Result<()> {
+        let p = self.path.as_str();
+        let branch = self.file.group("branch").at(p, "open /branch")?;
+        let (old, old_log) = continued_of(&branch).at(p, "read /branch")?;
+        if self.n_states() > 0 && (old != parameter || old_log != logarithmic) {
+            return Err(RunFileError::Hdf5 {
+                path: p.into(),
+                what: "continue the branch table".into(),
+                message: format!(
+                    "its trace is in {}{}, not in {}{}; nothing was written",
+                    if old_log { "ln " } else { "" },
+                    old.name(),
+                    if logarithmic { "ln " } else { "" },
+                    parameter.name()
+                ),
+            }
+            .into());
+        }
+        (|| -> h5::Result<()> {
+            set_str(&branch, "continuation_parameter", parameter.name())?;
+            set_attr(&branch, "continuation_logarithmic", &u8::from(logarithmic))
+        })()
+        .at(p, "write the branch table's parameter")?;
+        Ok(())
     }
 
     /// Marks the run complete (`complete = 1`) and closes the file.
@@ -1432,6 +1485,44 @@ impl RunFile {
             });
         }
         Ok(Some(out))
+    }
+
+    /// What the run's trace continues in (`/branch` attributes `continuation_parameter`,
+    /// `continuation_logarithmic`): v̄, linear, for a run without them (a solve, an
+    /// older file).
+    pub fn continued(&self) -> crate::io::Result<(Parameter, bool)> {
+        let p = self.path.as_str();
+        let branch = self.file.group("branch").at(p, "open /branch")?;
+        Ok(continued_of(&branch).at(p, "read /branch")?)
+    }
+
+    /// The material parameter a stored state of a trace in it was solved at: the
+    /// run's `continuation_parameter` and the state's scalar of that name (`None` in
+    /// a run in v̄, whose states all have the recipe's parameters). The vesicle rebuilt
+    /// from the recipe ([`Self::vesicle`]) has the start's value; a restart from the
+    /// state sets this one ([`crate::model::Vesicle::set_parameter`]).
+    pub fn state_parameter(
+        &self,
+        stored: &StoredState,
+    ) -> crate::io::Result<Option<(Parameter, f64)>> {
+        let (parameter, _) = self.continued()?;
+        if parameter == Parameter::Vbar {
+            return Ok(None);
+        }
+        let value = stored
+            .extra_scalars
+            .iter()
+            .find(|(n, _)| n == parameter.name())
+            .map(|(_, v)| v.as_f64())
+            .ok_or_else(|| RunFileError::Hdf5 {
+                path: self.path.clone(),
+                what: format!("read state {}", stored.index),
+                message: format!(
+                    "the run is a trace in {} but the state lacks that scalar",
+                    parameter.name()
+                ),
+            })?;
+        Ok(Some((parameter, value)))
     }
 
     /// One branch column as floats (all finished states that have it).

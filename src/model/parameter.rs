@@ -69,10 +69,7 @@ impl Parameter {
 
     /// Whether it is a property of the solid (a pure fluid has none).
     pub fn needs_solid(self) -> bool {
-        matches!(
-            self,
-            Parameter::Tbar | Parameter::Beta | Parameter::Poisson
-        )
+        matches!(self, Parameter::Tbar | Parameter::Beta | Parameter::Poisson)
     }
 
     /// The allowed range as text (v̄'s widest; see [`super::check_reduced_volume`]).

@@ -1,14 +1,36 @@
-//! The vesicle's constrained equilibrium as a continuation problem in the reduced
-//! volume v̄, and [`trace_vesicle`], which follows a branch from a converged state.
+//! The vesicle's constrained equilibrium as a continuation problem in one scalar
+//! parameter of the model ([`Continued`]: the reduced volume v̄ or a material
+//! parameter t̄, β, ν, c̄0, in itself or in its logarithm), and [`trace_vesicle`],
+//! which follows a branch from a converged state.
 //!
-//! Unknowns u = (X, γ, P) (3n + 2), parameter λ = v̄ with the volume target
-//! V0(v̄) = v̄ · 4πR³/3 ([`crate::model::Reduced::volume_at`]), and
+//! Unknowns u = (X, γ, P) (3n + 2) and the continuation variable λ: the parameter p
+//! itself, or ln p ([`Continued::logarithmic`], for t̄ and β). In v̄, the volume target
+//! is V0(v̄) = v̄ · 4πR³/3 ([`crate::model::Reduced::volume_at`]) and
 //!
 //! ```text
 //! G(u, v̄) = (r + ∇S, A_f − A_f0, V − V0(v̄)),   G_λ = (0, 0, −dV0/dv̄) = (0, 0, −4πR³/3),
 //! ```
 //!
-//! with r + ∇S the stabilized force of [`super::stabilization`]. Every matrix
+//! with r + ∇S the stabilized force of [`super::stabilization`]. In a material
+//! parameter p, v̄ (so V0) stays fixed, the vesicle's moduli follow λ
+//! ([`crate::model::Vesicle::set_parameter`], set before every evaluation at a new λ),
+//! and only the energy's gradient depends on p (the constraints, their multipliers'
+//! terms γ∇A_f − P∇V and the stabilization ∇S do not):
+//!
+//! ```text
+//! G_λ = (∂∇E/∂p · dp/dλ, 0, 0),   dp/dλ = 1, or p for λ = ln p.
+//! ```
+//!
+//! ∂∇E/∂p ([`VesicleProblem::d_residual_d_parameter`]): for t̄ exactly, since the
+//! strain energy is linear in Y = β/(t̄R)², `∂∇E/∂t̄ = −(2/t̄) ∇E_strain`; for β, ν and
+//! c̄0 by a central difference of the assembled gradient ∇E_bend + ∇E_strain in λ
+//! with the step h = [`PARAMETER_STEP`] · max(1, |λ|) (kept inside ν's range). That
+//! difference is exact up to rounding where the energy is a polynomial of degree ≤ 2
+//! in λ: in β (linear: B_s = β, Y ∝ β) and in c̄0 (the bending density
+//! (B/2)(2H − c0)² is quadratic in c0); its error is O(h²) ≈ 1e-8 relative in ν
+//! (W ∝ 1/(1 − ν²)) and in ln β.
+//!
+//! Every matrix
 //! operation is the solver's own [`super::kkt::KktSystem`], as Newton uses it in
 //! [`super::newton::Mode::Stationary`]: `prepare` assembles the stabilized Hessian K of the Lagrangian and factors it
 //! unshifted (continuation follows unstable branches too), `solve` eliminates the two
@@ -37,7 +59,8 @@
 //! coordinates of vertex i (m_i its lumped area, A the total: Σ wδx² is the mean
 //! squared displacement in units of R), `ε (R²/B)²` on γ and `ε (R³/B)²` on P with
 //! ε = [`MULTIPLIER_WEIGHT`] (the multipliers follow the shape; with ε = 1 a change of
-//! the reduced tension by 1 would weigh as much as a displacement of R), and 1 on v̄.
+//! the reduced tension by 1 would weigh as much as a displacement of R), and 1 on λ
+//! (every parameter is of order one, or continued in its logarithm).
 //! The weights are recomputed at every accepted state. The corrector's norm is the
 //! solver's relative residual ρ_r = max(‖r + ∇S‖/s, |A_f − A_f0|/A_f0, |V − V0|/V0),
 //! s = ‖∇E‖ + |γ|‖∇A_f‖ + |P|‖∇V‖ of the state last evaluated.
@@ -62,12 +85,23 @@
 //! re-correction can diverge (validation/THIN.md). With a fixed anchor the problem
 //! stays one smooth homotopy; the penalty grows with the tangential distance from the
 //! start (its energy is each state's `Equilibrium::stabilization_energy`).
+//!
+//! # The vesicle's parameters along a trace
+//!
+//! The vesicle is shared with the caller, and a trace in a material parameter changes
+//! it: while the trace runs, [`crate::model::Vesicle::parameters`] are those of the
+//! last evaluation (a trial point, possibly). Every accepted state is handed to the
+//! callback with the parameter set to the state's value, and every special point
+//! must be measured with [`Continued::apply`] at its own λ (the callback of the CLI
+//! does); after the trace the parameter is that of the last state.
 
 use super::kkt::Factored;
 use super::newton::{Equilibrium, NewtonSolver, SolveError, Timings};
 use super::stabilization::{Anchor, Stabilization};
+use crate::assembly::Assembly;
+use crate::energy::Order;
 use crate::model::Vesicle;
-use crate::model::{lumped_areas, State, Targets};
+use crate::model::{lumped_areas, ModelError, Parameter, State, Targets};
 use crate::numerics::continuation::{
     AcceptedState, Continuation, ContinuationError, ContinuationProblem, Flow, InertiaInfo,
     ProblemChange, ProblemError, Progress, Scaling, Settings, Sign, SpecialPoint, Spectrum,
@@ -80,11 +114,98 @@ use std::rc::Rc;
 /// ε of the multipliers' arclength weights (module doc).
 pub const MULTIPLIER_WEIGHT: f64 = 1e-2;
 
+/// Relative step of the central difference of ∂∇E/∂λ (module doc).
+pub const PARAMETER_STEP: f64 = 1e-4;
+
+/// What a trace continues in (module doc): `parameter` itself or, `logarithmic`,
+/// λ = ln(parameter), at the fixed reduced volume `vbar` unless the parameter is v̄.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Continued {
+    pub parameter: Parameter,
+    pub logarithmic: bool,
+    /// The v̄ held fixed (unused when the parameter is v̄).
+    pub vbar: f64,
+}
+
+impl Continued {
+    /// The trace in v̄ itself.
+    pub const VBAR: Continued = Continued {
+        parameter: Parameter::Vbar,
+        logarithmic: false,
+        vbar: f64::NAN,
+    };
+
+    /// `parameter` (in its logarithm when `logarithmic`) at the fixed v̄ `vbar`;
+    /// refused for a logarithm of a parameter that may be negative or zero.
+    pub fn new(
+        parameter: Parameter,
+        logarithmic: bool,
+        vbar: f64,
+    ) -> std::result::Result<Self, ModelError> {
+        if logarithmic && !parameter.may_be_logarithmic() {
+            return Err(ModelError::Choice {
+                field: "log",
+                value: format!("--log with --parameter {parameter}"),
+                allowed: "only for tbar and beta (positive, over decades); nu and spontaneous-curvature may be negative or zero, vbar is of order one",
+            });
+        }
+        Ok(Continued {
+            parameter,
+            logarithmic,
+            vbar,
+        })
+    }
+
+    /// The parameter's value at λ.
+    pub fn value(&self, lambda: f64) -> f64 {
+        if self.logarithmic {
+            lambda.exp()
+        } else {
+            lambda
+        }
+    }
+
+    /// λ of a value of the parameter.
+    pub fn lambda(&self, value: f64) -> f64 {
+        if self.logarithmic {
+            value.ln()
+        } else {
+            value
+        }
+    }
+
+    /// The reduced volume whose target holds at λ.
+    pub fn vbar_at(&self, lambda: f64) -> f64 {
+        match self.parameter {
+            Parameter::Vbar => lambda,
+            _ => self.vbar,
+        }
+    }
+
+    /// Sets the vesicle's parameter to its value at λ (nothing for v̄) and returns the
+    /// constraint targets there; an error outside the parameter's range.
+    pub fn apply(
+        &self,
+        vesicle: &Vesicle,
+        lambda: f64,
+    ) -> std::result::Result<Targets, ModelError> {
+        if self.parameter != Parameter::Vbar {
+            vesicle.set_parameter(self.parameter, self.value(lambda))?;
+        }
+        Ok(Targets::at(vesicle, self.vbar_at(lambda)))
+    }
+}
+
 /// An accepted state of a trace, as shown to the callback of [`trace_vesicle`].
 pub struct TracedState<'a> {
     /// 0 for the start.
     pub step: usize,
+    /// The v̄ of the volume target.
     pub vbar: f64,
+    /// The continued parameter's value (v̄ in a trace in v̄).
+    pub parameter: f64,
+    /// The continuation variable: the parameter or its logarithm.
+    pub lambda: f64,
     pub arclength: f64,
     /// Length of the step that reached it (0 for the start).
     pub ds: f64,
@@ -104,10 +225,13 @@ type Result<T> = std::result::Result<T, ProblemError>;
 
 type OnState<'c> = dyn FnMut(&TracedState<'_>) -> Result<()> + 'c;
 
-/// The vesicle's KKT system in v̄ (module doc).
+/// The vesicle's KKT system in a parameter (module doc).
 pub struct VesicleProblem<'s, 'v, 'c> {
     solver: &'s mut NewtonSolver<'v>,
     vesicle: &'v Vesicle,
+    continued: Continued,
+    /// Its own assembly buffers for G_λ (the solver's are in use).
+    gradient: Assembly,
     anchor: Anchor,
     stabilization: Stabilization,
     factor: Option<Factored>,
@@ -122,9 +246,23 @@ pub struct VesicleProblem<'s, 'v, 'c> {
 }
 
 impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
+    /// The problem in `continued` stabilized by `anchor` (the start's final level),
+    /// without callbacks: to evaluate G and its derivatives (e.g. in a test).
+    pub fn at(solver: &'s mut NewtonSolver<'v>, continued: Continued, anchor: &Anchor) -> Self {
+        Self::new(
+            solver,
+            continued,
+            anchor,
+            true,
+            Rc::new(Cell::new((0.0, 0))),
+            Box::new(|_| Ok(())),
+        )
+    }
+
     /// The problem stabilized by `anchor` (the start's final level).
     fn new(
         solver: &'s mut NewtonSolver<'v>,
+        continued: Continued,
         anchor: &Anchor,
         reanchor: bool,
         step_info: StepInfo,
@@ -136,8 +274,10 @@ impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
             scaling: Self::scaling_at(vesicle, &anchor.x),
             stabilization,
             anchor: anchor.clone(),
+            gradient: vesicle.workspace(),
             solver,
             vesicle,
+            continued,
             factor: None,
             targets: Targets::at(vesicle, 1.0),
             force_scale: 1.0,
@@ -147,8 +287,69 @@ impl<'s, 'v, 'c> VesicleProblem<'s, 'v, 'c> {
         }
     }
 
-    fn targets(&self, vbar: f64) -> Targets {
-        Targets::at(self.vesicle, vbar)
+    /// The targets at λ, with the vesicle's parameter set there.
+    fn targets(&self, lambda: f64) -> Result<Targets> {
+        Ok(self.continued.apply(self.vesicle, lambda)?)
+    }
+
+    /// ∇E_bend + ∇E_strain at x for the parameter at λ, into `out` (3n long).
+    fn energy_gradient(&mut self, x: &[Vector3<f64>], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.targets(lambda)?;
+        let zeros = vec![0.0; self.vesicle.terms.len()];
+        self.vesicle
+            .assemble(x, &zeros, Order::Gradient, &mut self.gradient);
+        let i = self.vesicle.index;
+        out.copy_from_slice(&self.gradient.gradients[i.bending]);
+        if let Some(k) = i.strain {
+            for (o, g) in out.iter_mut().zip(&self.gradient.gradients[k]) {
+                *o += g;
+            }
+        }
+        Ok(())
+    }
+
+    /// ∂∇E/∂λ at x (module doc), into `out` (3n long).
+    fn d_energy_gradient(
+        &mut self,
+        x: &[Vector3<f64>],
+        lambda: f64,
+        out: &mut [f64],
+    ) -> Result<()> {
+        if self.continued.parameter == Parameter::Tbar {
+            // E_strain ∝ Y ∝ t̄⁻²: ∂∇E/∂t̄ = −(2/t̄)∇E_strain, and ∂/∂ln t̄ = −2∇E_strain.
+            self.targets(lambda)?;
+            let zeros = vec![0.0; self.vesicle.terms.len()];
+            self.vesicle
+                .assemble(x, &zeros, Order::Gradient, &mut self.gradient);
+            let k = self
+                .vesicle
+                .index
+                .strain
+                .ok_or("t̄ of a vesicle without a solid")?;
+            let factor = -2.0 / self.continued.value(lambda)
+                * if self.continued.logarithmic {
+                    self.continued.value(lambda)
+                } else {
+                    1.0
+                };
+            for (o, g) in out.iter_mut().zip(&self.gradient.gradients[k]) {
+                *o = factor * g;
+            }
+            return Ok(());
+        }
+        let mut h = PARAMETER_STEP * lambda.abs().max(1.0);
+        if self.continued.parameter == Parameter::Poisson {
+            h = h.min(0.5 * (1.0 - lambda.abs()));
+        }
+        let mut minus = vec![0.0; out.len()];
+        self.energy_gradient(x, lambda + h, out)?;
+        self.energy_gradient(x, lambda - h, &mut minus)?;
+        for (o, m) in out.iter_mut().zip(&minus) {
+            *o = (*o - m) / (2.0 * h);
+        }
+        // Back to λ: the vesicle's parameter is that of the point asked about.
+        self.targets(lambda)?;
+        Ok(())
     }
 
     /// The arclength weights at the control points x (module doc).
@@ -191,7 +392,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
     }
 
     fn residual(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
-        let targets = self.targets(lambda);
+        let targets = self.targets(lambda)?;
         let n = out.len() - 2;
         let degenerate = SolveError::Degenerate {
             iteration: 0,
@@ -220,7 +421,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
     fn prepare(&mut self, u: &[f64], lambda: f64) -> Result<InertiaInfo> {
         self.factor = None;
         let state = State::from_unknowns(u);
-        let targets = self.targets(lambda);
+        let targets = self.targets(lambda)?;
         let timings = &mut Timings::default();
         let kkt = self.solver.kkt();
         if !kkt.assemble(&state, timings) {
@@ -260,11 +461,15 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         Ok(())
     }
 
-    fn d_residual_d_parameter(&mut self, u: &[f64], _lambda: f64, out: &mut [f64]) -> Result<()> {
-        let _ = u;
+    fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
         out.fill(0.0);
-        out[out.len() - 1] = -self.vesicle.reduced.volume_at(1.0);
-        Ok(())
+        let n = out.len() - 2;
+        if self.continued.parameter == Parameter::Vbar {
+            out[n + 1] = -self.vesicle.reduced.volume_at(1.0);
+            return Ok(());
+        }
+        let state = State::from_unknowns(u);
+        self.d_energy_gradient(&state.x, lambda, &mut out[..n])
     }
 
     fn residual_norm(&self, g: &[f64]) -> f64 {
@@ -279,7 +484,8 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         self.scaling.clone()
     }
 
-    fn stability(&mut self, u: &[f64], _vbar: f64, k: usize) -> Result<Option<Spectrum>> {
+    fn stability(&mut self, u: &[f64], lambda: f64, k: usize) -> Result<Option<Spectrum>> {
+        self.targets(lambda)?;
         let state = State::from_unknowns(u);
         let stability = self.solver.stability_mut();
         let stability_error = SolveError::Stability;
@@ -318,7 +524,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
             self.step_info.get()
         };
         let state = State::from_unknowns(accepted.u);
-        let targets = self.targets(accepted.lambda);
+        let targets = self.targets(accepted.lambda)?;
         let stabilized = accepted.inertia.n_neg.unwrap_or(0);
         let equilibrium = self.solver.equilibrium_at(
             state,
@@ -330,7 +536,9 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         )?;
         (self.on_state)(&TracedState {
             step: accepted.step,
-            vbar: accepted.lambda,
+            vbar: self.continued.vbar_at(accepted.lambda),
+            parameter: self.continued.value(accepted.lambda),
+            lambda: accepted.lambda,
             arclength: accepted.arclength,
             ds,
             iterations,
@@ -353,11 +561,11 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
 
 /// Where a vesicle trace starts ([`trace_vesicle`]).
 pub enum Departure<'a> {
-    /// From an equilibrium converged at `vbar0` with its anchor (e.g. by
-    /// [`NewtonSolver::solve`]), leaving with v̄ in `direction`.
+    /// From an equilibrium converged at `lambda0` with its anchor (e.g. by
+    /// [`NewtonSolver::solve`]), leaving with λ in `direction`.
     State {
         start: &'a Equilibrium,
-        vbar0: f64,
+        lambda0: f64,
         direction: Sign,
     },
     /// From a located branch point onto the new branch: `anchor` is the
@@ -372,7 +580,7 @@ pub enum Departure<'a> {
     },
 }
 
-/// Follows a branch of equilibria from `departure`, calling `on_state` for every
+/// Follows a branch of equilibria in `continued` from `departure`, calling `on_state` for every
 /// accepted state (the start first) and `progress` after every step. `theta`
 /// replaces the θ of the start's anchor along the trace (module doc); `None` keeps
 /// it, and a start state is then corrected in 0 iterations. `reanchor` moves the
@@ -380,6 +588,7 @@ pub enum Departure<'a> {
 /// along the whole trace.
 pub fn trace_vesicle<'c>(
     solver: &mut NewtonSolver<'_>,
+    continued: Continued,
     departure: Departure<'_>,
     settings: Settings,
     theta: Option<f64>,
@@ -398,6 +607,7 @@ pub fn trace_vesicle<'c>(
     };
     let mut problem = VesicleProblem::new(
         solver,
+        continued,
         &anchor,
         reanchor,
         step_info.clone(),
@@ -413,9 +623,9 @@ pub fn trace_vesicle<'c>(
     match departure {
         Departure::State {
             start,
-            vbar0,
+            lambda0,
             direction,
-        } => continuation.trace(&State::unknowns(&start.state), vbar0, direction, progress),
+        } => continuation.trace(&State::unknowns(&start.state), lambda0, direction, progress),
         Departure::BranchPoint {
             point,
             direction,

@@ -286,8 +286,8 @@ pub fn composite_states(level: u32, tbars: &[f64], vbars: &[f64]) -> Result<Sect
                 // A soft solid (t̄ = 0.1: Y = 100 B_f/R²) is squeezed measurably by
                 // the negative tension; it must then match linear elasticity (the
                 // isotropic areal strain 2γ(1 − ν)/Y) instead of the 1% bound.
-                let elastic =
-                    2.0 * row.eq.state.tension * (1.0 - parameters.poisson) / vesicle.young_modulus();
+                let elastic = 2.0 * row.eq.state.tension * (1.0 - parameters.poisson)
+                    / vesicle.young_modulus();
                 if area_error.abs() > 1e-2 && (area_error - elastic).abs() > 0.15 * elastic.abs() {
                     passed = false;
                 }

@@ -28,7 +28,7 @@ use vesicle::model::{Parameters, ReducedScalars, Targets, Vesicle};
 use vesicle::numerics::continuation::{Flow, Settings, Sign, SpecialPoint};
 use vesicle::render::plot::{BranchPoint, Figure, PointKind, Series, SpecialPoint as Marker};
 use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
-use vesicle::solve::trace::{trace_vesicle, Departure, TracedState};
+use vesicle::solve::trace::{trace_vesicle, Continued, Departure, TracedState};
 use vesicle::validation::axisymmetric::{self, Branch};
 
 /// Relative energy error allowed on level 4 (measured: ≤ 5e-5 for direct solves,
@@ -93,9 +93,10 @@ fn trace_branch(level: u32, aspect: f64, vbar_end: f64) -> Result<Traced> {
     let mut last = Instant::now();
     let result = trace_vesicle(
         &mut solver,
+        Continued::VBAR,
         Departure::State {
             start: &start,
-            vbar0,
+            lambda0: vbar0,
             direction: Sign::Minus,
         },
         trace_settings,

@@ -8,8 +8,11 @@
 //! survives moving only the new run. The reader tries the relative path first
 //! ([`RunFile::init_run`]).
 
-use super::{attr_names, get_attr, get_opt, get_str, set_attr, set_str, RunFile, RunWriter};
+use super::{
+    attr_names, get_attr, get_opt, get_opt_str, get_str, set_attr, set_str, RunFile, RunWriter,
+};
 use crate::io::IoError;
+use crate::model::{ModelError, Parameter};
 use hdf5_metno as h5;
 use std::path::{Component, Path, PathBuf};
 
@@ -93,6 +96,11 @@ pub struct TraceSegment {
     pub ds_min: f64,
     pub ds_max: f64,
     pub vbar_end: Option<f64>,
+    /// The parameter traced in and whether in its logarithm (old files: v̄, linear).
+    pub parameter: Parameter,
+    pub logarithmic: bool,
+    /// The end value of a parameter other than v̄.
+    pub parameter_end: Option<f64>,
     pub max_steps: Option<usize>,
     pub resumed: bool,
     /// Every continuation setting, as JSON.
@@ -121,6 +129,15 @@ impl RunWriter {
             set_attr(&g, "ds_max", &segment.ds_max)?;
             if let Some(v) = segment.vbar_end {
                 set_attr(&g, "vbar_end", &v)?;
+            }
+            set_str(&g, "continuation_parameter", segment.parameter.name())?;
+            set_attr(
+                &g,
+                "continuation_logarithmic",
+                &u8::from(segment.logarithmic),
+            )?;
+            if let Some(v) = segment.parameter_end {
+                set_attr(&g, "parameter_end", &v)?;
             }
             if let Some(n) = segment.max_steps {
                 set_attr(&g, "max_steps", &(n as u64))?;
@@ -218,6 +235,14 @@ impl RunFile {
                     ds_min: get_attr(&g, "ds_min")?,
                     ds_max: get_attr(&g, "ds_max")?,
                     vbar_end: get_opt(&g, "vbar_end")?,
+                    parameter: match get_opt_str(&g, "continuation_parameter")? {
+                        Some(name) => name
+                            .parse()
+                            .map_err(|e: ModelError| h5::Error::from(e.to_string()))?,
+                        None => Parameter::Vbar,
+                    },
+                    logarithmic: get_opt::<u8>(&g, "continuation_logarithmic")?.unwrap_or(0) != 0,
+                    parameter_end: get_opt(&g, "parameter_end")?,
                     max_steps: get_opt::<u64>(&g, "max_steps")?.map(|n| n as usize),
                     resumed: get_attr::<u8>(&g, "resumed")? != 0,
                     settings: get_str(&g, "settings")?,

@@ -31,9 +31,10 @@ use super::{
     append_row, get_attr, get_opt, points, put, put_points, read_state_core, set_attr,
     write_state_core, At, Result, RunFile, RunFileError, RunWriter, Scalar, SPECIAL_POINTS,
 };
-use crate::model::{ReducedScalars, State, Vesicle};
+use crate::model::{ModelError, Parameter, ReducedScalars, State, Vesicle};
 use crate::numerics::continuation::{NullVector, SpecialKind, SpecialPoint};
 use crate::solve::newton::Anchor;
+use crate::solve::trace::Continued;
 use hdf5_metno as h5;
 
 /// The group of the special points' states.
@@ -88,11 +89,35 @@ pub struct SpecialScalars {
     pub n_neg_after: Option<usize>,
     /// Whether the tolerance was met.
     pub located: bool,
-    /// Estimated error of `vbar`.
+    /// Estimated error of `vbar` (0 in a trace in another parameter).
     pub vbar_error: f64,
+    /// In a trace in another parameter than v̄: its value there and error (the
+    /// table's columns `<name>` and `<name>_error`, e.g. `tbar`, `tbar_error`).
+    pub parameter: Option<ParameterValue>,
     /// The test function at the point: the crossing eigenvalue λ̄ of a branch point,
     /// the scaled dv̄/ds of a fold.
     pub eigenvalue: Option<f64>,
+}
+
+/// The value of the continued parameter at a special point.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ParameterValue {
+    pub parameter: Parameter,
+    pub value: f64,
+    pub error: f64,
+}
+
+impl ParameterValue {
+    /// The error column's name.
+    fn error_name(&self) -> &'static str {
+        match self.parameter {
+            Parameter::Vbar => "vbar_error",
+            Parameter::Tbar => "tbar_error",
+            Parameter::Beta => "beta_error",
+            Parameter::Poisson => "poisson_error",
+            Parameter::SpontaneousCurvature => "spontaneous_curvature_error",
+        }
+    }
 }
 
 /// A special point with everything a branch switch needs (module doc).
@@ -109,18 +134,28 @@ pub struct SpecialPointRecord {
 }
 
 impl SpecialPointRecord {
-    /// The record of a point located along a vesicle trace (reduced units), with
-    /// `anchor` the stabilization in force when it was located and `state_before` the
-    /// stored state before it.
+    /// The record of a point located along a vesicle trace in `continued` (reduced
+    /// units), with `anchor` the stabilization in force when it was located and
+    /// `state_before` the stored state before it. The vesicle's parameter is set to
+    /// the point's value (an error outside its range) and left there.
     pub fn located(
         vesicle: &Vesicle,
+        continued: &Continued,
         point: &SpecialPoint,
         anchor: &Anchor,
         state_before: usize,
-    ) -> Self {
+    ) -> std::result::Result<Self, ModelError> {
         let state = State::from_unknowns(&point.u);
+        continued.apply(vesicle, point.lambda)?;
         let r = ReducedScalars::of(vesicle, &vesicle.energies(&state.x), &state);
-        SpecialPointRecord {
+        let in_vbar = continued.parameter == Parameter::Vbar;
+        // dp/dλ at the point converts λ's error (λ = ln p: p δλ).
+        let slope = if continued.logarithmic {
+            continued.value(point.lambda)
+        } else {
+            1.0
+        };
+        Ok(SpecialPointRecord {
             scalars: SpecialScalars {
                 kind: match point.kind {
                     SpecialKind::Fold => SpecialPointKind::Fold,
@@ -128,7 +163,7 @@ impl SpecialPointRecord {
                 },
                 step: point.step,
                 state_before,
-                vbar: point.lambda,
+                vbar: continued.vbar_at(point.lambda),
                 energy: r.energy,
                 bending: r.bending,
                 strain: r.strain,
@@ -138,7 +173,12 @@ impl SpecialPointRecord {
                 n_neg_before: point.n_neg_before,
                 n_neg_after: point.n_neg_after,
                 located: point.located,
-                vbar_error: point.lambda_error,
+                vbar_error: if in_vbar { point.lambda_error } else { 0.0 },
+                parameter: (!in_vbar).then(|| ParameterValue {
+                    parameter: continued.parameter,
+                    value: continued.value(point.lambda),
+                    error: slope * point.lambda_error,
+                }),
                 eigenvalue: point
                     .test_function
                     .is_finite()
@@ -155,7 +195,7 @@ impl SpecialPointRecord {
                 .collect(),
             null_eigenvalues: point.null_vectors.iter().map(|v| v.rayleigh).collect(),
             null_residuals: point.null_vectors.iter().map(|v| v.residual).collect(),
-        }
+        })
     }
 
     /// The engine's point back from its record, to leave it by
@@ -225,6 +265,10 @@ impl SpecialScalars {
         if let Some(g) = self.strain_tension {
             columns.push(("strain_tension", Float(g)));
         }
+        if let Some(p) = &self.parameter {
+            columns.push((p.parameter.name(), Float(p.value)));
+            columns.push((p.error_name(), Float(p.error)));
+        }
         columns
     }
 }
@@ -241,6 +285,8 @@ fn finite(r: &SpecialPointRecord) -> bool {
         s.pressure,
         s.vbar_error,
         s.strain_tension.unwrap_or(0.0),
+        s.parameter.map_or(0.0, |p| p.value),
+        s.parameter.map_or(0.0, |p| p.error),
         s.eigenvalue.unwrap_or(0.0),
         r.state.tension,
         r.state.pressure,
@@ -440,6 +486,16 @@ impl RunFile {
             n_neg_after: count("n_neg_after")?,
             located: int("located")? != 0,
             vbar_error: float("vbar_error")?,
+            // ALL[0] is v̄, whose columns every point has.
+            parameter: Parameter::ALL[1..].iter().find_map(|&parameter| {
+                let mut v = ParameterValue {
+                    parameter,
+                    value: float(parameter.name()).ok()?,
+                    error: 0.0,
+                };
+                v.error = float(v.error_name()).ok()?;
+                Some(v)
+            }),
             eigenvalue: (int("eigenvalue_known")? != 0)
                 .then(|| float("eigenvalue"))
                 .transpose()?,
