@@ -5,7 +5,8 @@
 use vesicle::numerics::continuation::bordered::BorderedSystem;
 use vesicle::numerics::continuation::problem::Result;
 use vesicle::numerics::continuation::samples::{
-    bratu_fold, Bratu, Dense, DenseSystem, Fold, Pitchfork, SplitPair, Spurious, Transcritical,
+    bratu_fold, Bratu, Dense, DenseSystem, Fold, LogFold, Pitchfork, SplitPair, Spurious,
+    Transcritical,
 };
 use vesicle::numerics::continuation::{
     AcceptedState, Continuation, ContinuationError, ContinuationProblem, Flow, InertiaInfo,
@@ -72,6 +73,46 @@ fn fold_is_located_and_passed() {
     for (s, u) in t.states.iter().zip(&t.solutions) {
         assert!((u[0] * u[0] + s.lambda).abs() < 2e-10);
         assert_eq!(s.n_neg, Some(usize::from(u[0] < 0.0)));
+    }
+}
+
+/// The engine does not care what λ is: a parameter p continued in λ = ln p, whose
+/// G_λ = p varies along the branch, folds where the closed form says.
+#[test]
+fn fold_in_a_logarithmic_parameter_is_located_and_passed() {
+    let mut problem = Dense::new(LogFold);
+    let u0 = 0.9_f64;
+    let lambda0 = (u0 - u0.powi(3)).ln();
+    let t = trace(
+        &mut problem,
+        Settings {
+            lambda_min: 0.05f64.ln(),
+            ..settings()
+        },
+        &[u0],
+        lambda0,
+    );
+    assert_eq!(t.folds.len(), 1, "{:?}", t.folds);
+    let fold = &t.folds[0];
+    assert!(fold.located);
+    let error = (fold.lambda - LogFold::fold()).abs();
+    eprintln!(
+        "fold at λ = {} (error {error:.1e}), u = {}",
+        fold.lambda, fold.u[0]
+    );
+    assert!(error < 1e-9, "fold at λ = {}", fold.lambda);
+    assert!(
+        (fold.u[0] - 3f64.sqrt().recip()).abs() < 1e-4,
+        "u = {}",
+        fold.u[0]
+    );
+    assert_eq!((fold.n_neg_before, fold.n_neg_after), (Some(0), Some(1)));
+    // Through the fold and down the middle branch to the bound.
+    assert_eq!(t.stop, StopReason::ParameterBound);
+    let u_last = t.solutions.last().unwrap()[0];
+    assert!(u_last < 3f64.sqrt().recip() && u_last > 0.0, "u = {u_last}");
+    for (s, u) in t.states.iter().zip(&t.solutions) {
+        assert!((u[0].powi(3) - u[0] + s.lambda.exp()).abs() < 1e-9);
     }
 }
 

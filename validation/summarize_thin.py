@@ -285,3 +285,10 @@ print(
     "and at which γ̄, may therefore depend on the rim; a rim labelled on level 5 (start at "
     "t̄ = 1e-2 and lower t̄) is the next check."
 )
+
+# The continuation in t̄ (bash validation/traces.sh tbar), if its summaries exist.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from summarize_param import section  # noqa: E402
+
+print()
+print(section())

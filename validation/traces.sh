@@ -8,6 +8,7 @@
 #   bash validation/traces.sh speed      # the prolate trace on level 5 (20 steps)
 #   LEVEL=3 TBAR=1e-2 bash validation/traces.sh composite   # Φ = 0.15 (see below)
 #   TBAR=1e-3 bash validation/traces.sh thin   # thin solid on levels 4-5 -> validation/THIN.md
+#   bash validation/traces.sh tbar       # ln t̄ from 1e-2 to 1e-3 at v̄ = 0.95, level 3 (THIN.md)
 #
 # Each trace uses one thread (RAYON_NUM_THREADS=1) so that two can run side by side
 # on 2 cores; wall times per step are in the summaries (step_s).
@@ -156,8 +157,20 @@ PY
   done
   python3 validation/summarize_thin.py "$T" > validation/THIN.md
   ;;
+tbar)
+  # Continuation in ln t̄ at fixed v̄ = 0.95 (Φ = 0.15, β = 1) on level 3 from a solved
+  # start at t̄ = 1e-2 down to 1e-3, at three corrector tolerances; the section
+  # "Continuation in t̄ at fixed v̄" of validation/THIN.md (validation/summarize_param.py).
+  "$V" solve --mesh meshes/icosphere-3.off --solid-fraction 0.15 --tbar 1e-2 --vbar 0.95 \
+    -o "$RUNS/tbar3-start.h5" --force --json 2> "$OUT/tbar3-start.log" | tail -1 > "$OUT/tbar3-start.json"
+  for tol in 1e-10 1e-9 1e-8; do
+    trace tbar3-$tol --from "$RUNS/tbar3-start.h5" --parameter tbar --log --end 1e-3 \
+      --fixed-anchor --ds 0.5 --ds-max 1 --tolerance $tol
+  done
+  python3 validation/summarize_param.py
+  ;;
 speed)
   trace prolate-5 --mesh meshes/icosphere-5.off --init prolate --vbar 0.97 --vbar-end 0.6 --steps 20
   ;;
-*) echo "usage: $0 fluid|speed|composite|thin" >&2; exit 2 ;;
+*) echo "usage: $0 fluid|speed|composite|thin|tbar" >&2; exit 2 ;;
 esac

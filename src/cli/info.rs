@@ -11,6 +11,7 @@ use std::path::PathBuf;
 use vesicle::error::Result;
 use vesicle::io::run_file::{xdmf_path, RunFile};
 use vesicle::io::xdmf;
+use vesicle::model::Parameter;
 
 #[derive(Args, Debug)]
 pub struct InfoArgs {
@@ -87,6 +88,27 @@ pub fn run(args: &InfoArgs) -> Result<Report> {
             "xdmf_time": axis.name(),
         }),
     )?;
+    let (parameter, logarithmic) = run.continued()?;
+    // A trace in a material parameter: its column in both tables.
+    let parameter_column = (parameter != Parameter::Vbar).then(|| parameter.name());
+    if let Some(name) = parameter_column {
+        let values = run.branch_column(name)?;
+        let (lo, hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                (lo.min(x), hi.max(x))
+            });
+        report.put(
+            "continuation",
+            json!({
+                "parameter": name,
+                "logarithmic": logarithmic,
+                "first": values.first(),
+                "last": values.last(),
+                "range": (!values.is_empty()).then_some([lo, hi]),
+            }),
+        )?;
+    }
     let specials = run.special_points()?.unwrap_or_default();
     let column = |name: &str| specials.iter().find(|c| c.name == name);
     let points: Vec<_> = match (column("kind"), column("vbar"), column("energy")) {
@@ -97,7 +119,7 @@ pub fn run(args: &InfoArgs) -> Result<Report> {
             .zip(&e.values)
             .enumerate()
             .map(|(i, ((k, v), e))| {
-                json!({
+                let mut point = json!({
                     "index": i,
                     "kind": match k.as_f64() as i64 {
                         0 => "fold",
@@ -106,7 +128,11 @@ pub fn run(args: &InfoArgs) -> Result<Report> {
                     },
                     "vbar": v.as_f64(),
                     "energy": e.as_f64(),
-                })
+                });
+                if let Some(c) = parameter_column.and_then(|name| column(name)) {
+                    point[c.name.as_str()] = c.values.get(i).map(|x| x.as_f64()).into();
+                }
+                point
             })
             .collect(),
         _ => Vec::new(),
@@ -123,6 +149,9 @@ pub fn run(args: &InfoArgs) -> Result<Report> {
                 "ds_min": s.ds_min,
                 "ds_max": s.ds_max,
                 "vbar_end": s.vbar_end,
+                "parameter": s.parameter.name(),
+                "logarithmic": s.logarithmic,
+                "parameter_end": s.parameter_end,
                 "max_steps": s.max_steps,
                 "resumed": s.resumed,
             })

@@ -1,5 +1,6 @@
-//! `vesicle trace`: follows a branch of equilibria in the reduced volume v̄ by
-//! pseudo-arclength continuation ([`vesicle::solve::trace`]), through folds,
+//! `vesicle trace`: follows a branch of equilibria in the reduced volume v̄, or in
+//! another scalar parameter at fixed v̄, by pseudo-arclength continuation
+//! ([`vesicle::solve::trace`]), through folds,
 //! locating folds and branch points, and writes every accepted state and every
 //! located point to a run file as it goes.
 //!
@@ -10,7 +11,17 @@
 //! ordinary solver at its v̄ and then traced towards `--vbar-end` (the trace stops at
 //! the first state beyond it; the last state therefore lies slightly past it) or for
 //! `--steps` accepted steps. Step lengths `--ds`, `--ds-min`, `--ds-max` are in the
-//! problem's scaled arclength (≈ RMS displacement in units of R, plus δv̄).
+//! problem's scaled arclength (≈ RMS displacement in units of R, plus δλ).
+//!
+//! - **Other parameters**: `--parameter tbar|beta|nu|spontaneous-curvature --end VALUE
+//!   [--log]` continues in that parameter ([`vesicle::model::Parameter`], in ln p with
+//!   `--log`, t̄ and β only) at the start's v̄, towards `--end` (checked against the
+//!   parameter's range before anything runs); `--vbar-end V` is `--parameter vbar
+//!   --end V`. Each state's value is a branch column of the parameter's name, the
+//!   table's attributes say which and whether logarithmic, each special point records
+//!   its value. `--resume` and `--branch-point` are refused in another parameter than
+//!   v̄ (resuming needs the direction from the parameter's column, leaving a branch
+//!   point needs its λ restored: neither is written yet).
 //!
 //! - **Branch switching**: `--from RUN.h5 --branch-point K [--direction +|-]
 //!   [--mode I]` leaves the run's special point K (a branch point, as listed by the

@@ -18,7 +18,10 @@
 //! /states/NNNNNN    control_points, limit_points, surface_points, normals, displacement,
 //!                   H, K, strain_norm, extra arrays; attributes gamma, P and every
 //!                   scalar of the state
-//! /branch/<scalar>  one resizable 1-D column per scalar, one row per state
+//! /branch/<scalar>  one resizable 1-D column per scalar, one row per state; attributes
+//!                   continuation_parameter, continuation_logarithmic (what a trace
+//!                   continued in: v̄ unless they say otherwise, and then the column of
+//!                   that parameter's name, e.g. tbar, holds each state's value)
 //! /quantities/<n>   units and description of every attribute name ([`meaning`])
 //! /trace_segments/  the settings of every trace invocation ([`TraceSegment`])
 //! /analysis/NNNNNN  optional: shape features of a state ([`annotate`], `vesicle analyze`)

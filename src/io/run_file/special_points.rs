@@ -7,7 +7,9 @@
 //! - `/special_points/<column>`: the table, one row per point, columns of
 //!   [`SpecialScalars`] (`kind`: 0 fold, 1 branch point, 2 crossing; counts unknown
 //!   to the engine are −1; `eigenvalue_known` says whether `eigenvalue` was measured,
-//!   an unmeasured one is stored as 0, never NaN).
+//!   an unmeasured one is stored as 0, never NaN). In a trace in a material parameter
+//!   (`vesicle trace --parameter tbar`, ...) the row also has that parameter's column
+//!   (`tbar`) and its error (`tbar_error`); `vbar` is then the held v̄ and `vbar_error` 0.
 //! - `/special_point_states/NNNNNN`: the point's unknowns (`control_points`, attributes
 //!   `gamma`, `P`) as located, the stabilization anchor in force when it was located
 //!   (`anchor_points`, `anchor_theta`, `anchor_mean_diagonal`: the anchor of the

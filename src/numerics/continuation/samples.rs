@@ -9,6 +9,7 @@
 //! | sample | G(u, λ) | known answer |
 //! |---|---|---|
 //! | [`Fold`] | u² + λ | fold at (0, 0); branch u = ±√(−λ) |
+//! | [`LogFold`] | u³ − u + e^λ | fold at u = 1/√3, λ = ln(2/(3√3)) (a parameter p = e^λ continued in its logarithm) |
 //! | [`Transcritical`] | λu − u² | branch point at (0, 0); branches u = 0 and u = λ |
 //! | [`Pitchfork`] | ∇E, E = ½(a − p)² + ½b²(1 − a) + ¼b⁴, p = λ + βλ² | primary (p, 0); pitchfork at p = 1; secondary a = 2p − 1, b = ±√(2(p − 1)) |
 //! | [`SplitPair`] | ((λ − μ₁)x − x r², (λ − μ₂)y − y r²), r² = x² + y² | an O(2) pitchfork at μ split into two: branch points at λ = μ₁, μ₂; branches x² = λ − μ₁ and y² = λ − μ₂ |
@@ -174,6 +175,34 @@ impl DenseSystem for Fold {
     }
     fn d_lambda(&self, _: &[f64], _: f64, out: &mut [f64]) {
         out[0] = 1.0;
+    }
+}
+
+/// `G = u³ − u + p` with `p = e^λ`: a parameter continued in its logarithm, entering
+/// G nonlinearly (G_λ = p, not a constant). Folds where 3u² = 1: at
+/// u = 1/√3, p = 2/(3√3) ([`LogFold::fold`]), joining the branch u > 1/√3 (stable,
+/// G_u > 0) to the middle one (G_u < 0).
+pub struct LogFold;
+
+impl LogFold {
+    /// λ = ln p of the fold.
+    pub fn fold() -> f64 {
+        (2.0 / (3.0 * 3f64.sqrt())).ln()
+    }
+}
+
+impl DenseSystem for LogFold {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn residual(&self, u: &[f64], lambda: f64, out: &mut [f64]) {
+        out[0] = u[0].powi(3) - u[0] + lambda.exp();
+    }
+    fn jacobian(&self, u: &[f64], _: f64) -> DMatrix<f64> {
+        DMatrix::from_element(1, 1, 3.0 * u[0] * u[0] - 1.0)
+    }
+    fn d_lambda(&self, _: &[f64], lambda: f64, out: &mut [f64]) {
+        out[0] = lambda.exp();
     }
 }
 
