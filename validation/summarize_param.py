@@ -39,8 +39,8 @@ def section():
         "`vesicle trace --parameter tbar --log` follows the composite Φ = 0.15, β = 1, ν = 1/3 at "
         "v̄ = 0.95 on icosphere level 3 (642 control points) from t̄ = 1e-2 down to 1e-3 in ln t̄, "
         "with the start's stabilization anchor held (`--fixed-anchor`), at three corrector "
-        "tolerances. One thread per run; the machine was shared with another engineer's builds "
-        "and runs (wall times are indicative only). Made by `bash validation/traces.sh tbar`:",
+        "tolerances. One thread per run (RAYON_NUM_THREADS=1) on a 2-core machine shared with "
+        "another engineer's builds and runs. Made by `bash validation/traces.sh tbar`:",
         "",
         "    vesicle solve --mesh meshes/icosphere-3.off --solid-fraction 0.15 --tbar 1e-2 --vbar 0.95 -o start.h5",
         "    vesicle trace --from start.h5 --parameter tbar --log --end 1e-3 --fixed-anchor --ds 0.5 --ds-max 1 --tolerance TOL --out tbar3-TOL.h5",
@@ -80,15 +80,22 @@ def section():
     lines += [
         "",
         "Every rejection is the corrector's divergence test at its second iteration: the "
-        "residual after the first is already small (1e-8 … 1e-5) and does not halve. Down to "
-        "t̄ ≈ 2e-3 the steps are long (ds ≈ 0.2-0.5, a factor 1.2-1.6 in t̄ per step, 5 "
-        "iterations). Below, the stiff membrane (Y = β/(t̄R)²) sets a residual floor that rises "
-        "as t̄ falls; once it approaches the tolerance's acceptance band (10 × tolerance) the "
-        "corrector can no longer take long steps and ds collapses to ≈ 1e-3 (0.1 % in t̄ per "
-        "step). A tolerance above the floor (1e-8 here; the v̄ traces above use 1e-9 and 1e-8 "
-        "on levels 4-5) keeps the steps long. The parameter derivative G_λ = −2∇E_strain "
-        "(exact for ln t̄) is checked against a finite difference of the residual by "
-        "`cargo test --release --test trace_parameter`.",
+        "residual after the first iteration is already small (1e-8 … 1e-5) and does not halve "
+        "in the second. Down to t̄ ≈ 2e-3 the steps are long (ds ≈ 0.3-0.5, a factor 1.3-1.6 "
+        "in t̄ per step, 4-5 iterations). Below t̄ ≈ 1.5e-3 the accepted step collapses to "
+        "ds ≈ 1e-3 (0.1 % in t̄ per step), for all three tolerances alike: near t̄ = 1e-3 even "
+        "a step of 0.25 % in t̄ fails (1.3e-7 after the first iteration, 1.7e-7 after the "
+        "second, at tolerance 1e-8). That is no round-off floor (accepted states reach "
+        "≤ 5e-11 at tolerance 1e-10) but the corrector's region of contraction shrinking as "
+        "the membrane stiffens (Y = β/(t̄R)² ∝ t̄⁻²): the step control keeps growing ds by "
+        "4/3 after each 3-iteration step and halves it after each failure, so a third of the "
+        "steps are rejected. A damped second corrector iteration (or one tolerated "
+        "non-decrease) is the obvious next try; it would change the engine for the v̄ traces "
+        "too and was not done here. The parameter derivative G_λ = −2∇E_strain (exact for "
+        "ln t̄) is checked against a finite difference of the residual by "
+        "`cargo test --release --test trace_parameter` (agreement 6e-10 on level 2). The "
+        "three runs overlapped with each other and with builds on the 2 cores: wall times "
+        "are indicative only.",
         "",
     ]
     return "\n".join(lines)
