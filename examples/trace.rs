@@ -10,7 +10,7 @@ use vesicle::io::run_file::{RunHeader, RunMesh, RunWriter, SpecialPointRecord, S
 use vesicle::mesh::icosphere;
 use vesicle::model::{Parameters, SurfaceSampler, Targets, Vesicle};
 use vesicle::numerics::continuation::{Flow, Settings, Sign};
-use vesicle::solve::trace::{trace_vesicle, Continued, Departure};
+use vesicle::solve::trace::{trace_vesicle, Anchoring, Continued, Departure};
 use vesicle::solve::{Mode, NewtonSettings, NewtonSolver};
 
 fn main() -> vesicle::error::Result<()> {
@@ -58,8 +58,7 @@ fn main() -> vesicle::error::Result<()> {
             direction: Sign::Minus,
         },
         continuation,
-        None,
-        true,
+        Anchoring::MOVING,
         |s| {
             for p in s.special_points {
                 let record = SpecialPointRecord::located(

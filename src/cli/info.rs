@@ -129,7 +129,7 @@ pub fn run(args: &InfoArgs) -> Result<Report> {
                     "vbar": v.as_f64(),
                     "energy": e.as_f64(),
                 });
-                if let Some(c) = parameter_column.and_then(|name| column(name)) {
+                if let Some(c) = parameter_column.and_then(&column) {
                     point[c.name.as_str()] = c.values.get(i).map(|x| x.as_f64()).into();
                 }
                 point

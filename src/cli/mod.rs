@@ -74,9 +74,10 @@ enum Command {
     /// Equilibrium shape (Newton-KKT) at a reduced volume v̄, from an ellipsoid or,
     /// with a solid, from the flat-cap shape.
     Solve(solve::SolveArgs),
-    /// Follow a branch of equilibria in v̄ by pseudo-arclength continuation, through
-    /// folds, locating folds and branch points; every state goes to a run file.
-    Trace(trace::TraceArgs),
+    /// Follow a branch of equilibria in v̄ (or in t̄, β, ν, c̄0 at fixed v̄) by
+    /// pseudo-arclength continuation, through folds, locating folds and branch points;
+    /// every state goes to a run file.
+    Trace(Box<trace::TraceArgs>),
     /// Run the validation studies and write validation/RESULTS.md.
     Validate(validate::ValidateArgs),
     /// Picture (PNG) of a stored state, coloured by H, K, the strain or the solid.

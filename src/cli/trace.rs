@@ -61,7 +61,7 @@ use vesicle::model::Targets;
 use vesicle::model::{check_reduced_volume, Parameter, SurfaceSampler};
 use vesicle::numerics::continuation::{Flow, Settings, Sign, SwitchDirection};
 use vesicle::solve::newton::NewtonSolver;
-use vesicle::solve::trace::{trace_vesicle, Continued, Departure, TracedState};
+use vesicle::solve::trace::{trace_vesicle, Anchoring, Continued, Departure, TracedState};
 
 #[derive(Args, Debug)]
 pub struct TraceArgs {
@@ -248,9 +248,15 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         (_, None) => None,
     };
     if end.is_none() && args.steps.is_none() {
-        return Err(Error::Missing {
-            field: "end",
-            how: "--end VALUE (--vbar-end V in v̄) or --steps N",
+        return Err(match parameter {
+            Parameter::Vbar => Error::Missing {
+                field: "vbar_end",
+                how: "--vbar-end V or --steps N",
+            },
+            _ => Error::Missing {
+                field: "end",
+                how: "--end VALUE or --steps N",
+            },
         }
         .into());
     }
@@ -488,8 +494,10 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         continued,
         departure,
         settings,
-        trace_stiffness,
-        !args.fixed_anchor,
+        Anchoring {
+            theta: trace_stiffness,
+            reanchor: !args.fixed_anchor,
+        },
         |s: &TracedState<'_>| {
             // A resumed trace starts at the run's last state, which is stored.
             if resuming && s.step == 0 {

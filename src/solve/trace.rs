@@ -580,19 +580,34 @@ pub enum Departure<'a> {
     },
 }
 
+/// How the tangential stabilization's anchor is kept along a trace (module doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Anchoring {
+    /// Replaces the θ of the start's anchor; `None` keeps it (a start state is then
+    /// corrected in 0 iterations).
+    pub theta: Option<f64>,
+    /// Moves the anchor to every accepted state; without it the start's anchor holds
+    /// along the whole trace.
+    pub reanchor: bool,
+}
+
+impl Anchoring {
+    /// The start's θ, re-anchored at every accepted state.
+    pub const MOVING: Anchoring = Anchoring {
+        theta: None,
+        reanchor: true,
+    };
+}
+
 /// Follows a branch of equilibria in `continued` from `departure`, calling `on_state` for every
-/// accepted state (the start first) and `progress` after every step. `theta`
-/// replaces the θ of the start's anchor along the trace (module doc); `None` keeps
-/// it, and a start state is then corrected in 0 iterations. `reanchor` moves the
-/// anchor to every accepted state (module doc); without it the start's anchor holds
-/// along the whole trace.
+/// accepted state (the start first) and `progress` after every step, with the
+/// stabilization's anchor kept as `anchoring` says.
 pub fn trace_vesicle<'c>(
     solver: &mut NewtonSolver<'_>,
     continued: Continued,
     departure: Departure<'_>,
     settings: Settings,
-    theta: Option<f64>,
-    reanchor: bool,
+    anchoring: Anchoring,
     on_state: impl FnMut(&TracedState<'_>) -> Result<()> + 'c,
     mut progress: impl FnMut(&Progress) -> Flow,
 ) -> std::result::Result<Trace, ContinuationError> {
@@ -602,14 +617,14 @@ pub fn trace_vesicle<'c>(
         Departure::BranchPoint { anchor, .. } => *anchor,
     };
     let anchor = Anchor {
-        theta: theta.unwrap_or(start_anchor.theta),
+        theta: anchoring.theta.unwrap_or(start_anchor.theta),
         ..start_anchor.clone()
     };
     let mut problem = VesicleProblem::new(
         solver,
         continued,
         &anchor,
-        reanchor,
+        anchoring.reanchor,
         step_info.clone(),
         Box::new(on_state),
     );

@@ -28,7 +28,7 @@ use vesicle::model::{Parameters, ReducedScalars, Targets, Vesicle};
 use vesicle::numerics::continuation::{Flow, Settings, Sign, SpecialPoint};
 use vesicle::render::plot::{BranchPoint, Figure, PointKind, Series, SpecialPoint as Marker};
 use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
-use vesicle::solve::trace::{trace_vesicle, Continued, Departure, TracedState};
+use vesicle::solve::trace::{trace_vesicle, Anchoring, Continued, Departure, TracedState};
 use vesicle::validation::axisymmetric::{self, Branch};
 
 /// Relative energy error allowed on level 4 (measured: ≤ 5e-5 for direct solves,
@@ -100,8 +100,7 @@ fn trace_branch(level: u32, aspect: f64, vbar_end: f64) -> Result<Traced> {
             direction: Sign::Minus,
         },
         trace_settings,
-        None,
-        true,
+        Anchoring::MOVING,
         |s: &TracedState<'_>| {
             let eq = s.equilibrium;
             let scalars = ReducedScalars::of(&vesicle, &eq.energies, &eq.state);
