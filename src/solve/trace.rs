@@ -21,7 +21,7 @@
 //! G_λ = (∂∇E/∂p · dp/dλ, 0, 0),   dp/dλ = 1, or p for λ = ln p.
 //! ```
 //!
-//! ∂∇E/∂p ([`VesicleProblem::d_residual_d_parameter`]): for t̄ exactly, since the
+//! ∂∇E/∂p (`d_residual_d_parameter` of [`VesicleProblem`]): for t̄ exactly, since the
 //! strain energy is linear in Y = β/(t̄R)², `∂∇E/∂t̄ = −(2/t̄) ∇E_strain`; for β, ν and
 //! c̄0 by a central difference of the assembled gradient ∇E_bend + ∇E_strain in λ
 //! with the step h = [`PARAMETER_STEP`] · max(1, |λ|) (kept inside ν's range). That
