@@ -180,6 +180,14 @@ pub struct SolveArgs {
     /// state of the finer net), the way thin solids reach fine meshes.
     #[arg(long, value_name = "N", default_value_t = 0, conflicts_with = "resume")]
     pub(super) refine: u32,
+    /// End each solve with the released level: the fluid's tangential stabilization
+    /// brought to zero, so the state is a stationary point of the discrete energy in
+    /// every control-point direction (no stabilization bias). Several times the
+    /// iterations of a stabilized solve, and on nets finer than level 3 it may not
+    /// converge within --max-iterations; the report then says the state is the
+    /// stabilized one (validation/NEWTON.md)
+    #[arg(long)]
+    pub(super) release_stabilization: bool,
 }
 
 impl SolveArgs {
@@ -196,6 +204,7 @@ impl SolveArgs {
             max_physical_escapes: self
                 .escapes
                 .unwrap_or(NewtonSettings::default().max_physical_escapes),
+            release_stabilization: self.release_stabilization,
             ..NewtonSettings::default()
         }
     }
@@ -879,6 +888,7 @@ fn single_report(
     report.put("radius", vesicle.reduced.radius)?;
     report.put("normal_residual", eq.last.normal_residual)?;
     report.put("tangential_residual", eq.last.tangential_residual)?;
+    report.put("equilibrium", eq.kind(settings.tolerance))?;
     report.put_series(
         "residual_history",
         &eq.history.iter().map(|h| h.residual).collect::<Vec<_>>(),

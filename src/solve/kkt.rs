@@ -242,14 +242,9 @@ impl<'a> KktSystem<'a> {
         let parts = self.residual(false, state, targets, stab, None);
         self.hessian.copy_from_slice(&self.ws.hessian);
         for (v, b) in self.diagonal_blocks.iter().enumerate() {
-            let w = stab.weight[v];
-            if w == 0.0 {
-                continue;
-            }
-            let nrm = stab.normals[v];
+            let k = stab.stiffness(v);
             for (slot, &(r, c)) in BLOCK_UPPER.iter().enumerate() {
-                let delta = if r == c { 1.0 } else { 0.0 };
-                self.hessian[b[slot]] += w * (delta - nrm[r] * nrm[c]);
+                self.hessian[b[slot]] += k[(r, c)];
             }
         }
         parts
@@ -316,7 +311,7 @@ impl<'a> KktSystem<'a> {
             let rn = r.dot(&n);
             phys2 += r.norm_squared();
             normal2 += rn * rn;
-            if stab.weight[v] > 0.0 {
+            if stab.is_fluid(v) {
                 tang2 += r.norm_squared() - rn * rn;
             }
             let total = r + stab.force(v, &state.x[v]);

@@ -23,6 +23,26 @@
 //! [`Mode::Stationary`]): minimizing there would follow negative modes that appear as
 //! θ drops into a descent longer than one level allows.
 //!
+//! # The released level (`release_stabilization`, off by default)
+//!
+//! The levels leave the fluid's tangential force carried by the last level's
+//! penalty: the state is an equilibrium of L + S, not of L (its bias is S and the
+//! tangential residual). With `release_stabilization` a last level follows that
+//! brings the stabilization to zero. It is a proximal Newton iteration: at every
+//! iterate the penalty is anchored at the iterate itself, so it exerts no force there
+//! and only damps the step's tangential part, with a stiffness σ (relative, as θ)
+//! that starts at `min_tangential_stiffness` and is steered like a trust region by
+//! the ratio q of the actual to the predicted decrease of φ at the first trial
+//! (q < 1/4: σ × 4; q > 3/4 after a full step: σ / 4; below 1e-6 θ_min, σ = 0 and
+//! the rigid-body modes are held by the 3-2-1 support of [`super::stabilization`]).
+//! An indefinite reduced Hessian raises σ tenfold before any shift in every
+//! direction is tried, so the normal equilibrium keeps Newton's rate. Converged
+//! means the physical residual, tangential part included, below `tolerance`: a
+//! stationary point of the discrete Lagrangian in every control-point direction,
+//! with S = 0 at the returned state. A re-anchored level that fails hands its start
+//! to the released level. What it costs and where it does not yet converge is
+//! measured in validation/NEWTON.md.
+//!
 //! # Globalization ([`Mode::Minimize`], the default)
 //!
 //! 1. *Inertia control.* The unshifted K is factored first; its inertia steers the
@@ -113,6 +133,9 @@ pub struct NewtonSettings {
     pub tangential_stiffness: f64,
     /// Smallest θ of the re-anchored solves.
     pub min_tangential_stiffness: f64,
+    /// End with the released level (module doc): the stabilization brought to zero,
+    /// the state a stationary point of the physical Lagrangian in every direction.
+    pub release_stabilization: bool,
     /// Largest control-point displacement of one iteration, relative to R.
     pub max_step: f64,
     pub mode: Mode,
@@ -142,6 +165,7 @@ impl Default for NewtonSettings {
             max_iterations: 300,
             tangential_stiffness: 1e-1,
             min_tangential_stiffness: 1e-4,
+            release_stabilization: false,
             max_step: 0.05,
             mode: Mode::Minimize,
             min_shift: 1e-8,
@@ -229,9 +253,36 @@ pub struct Equilibrium {
     pub timings: Timings,
 }
 
+/// Of which discrete problem a converged state is an equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EquilibriumKind {
+    /// Of the physical Lagrangian L in every control-point direction: the
+    /// tangential residual is below the tolerance too (the released level, or a
+    /// level whose penalty carried no force above it).
+    Discrete,
+    /// Of L + S with the final level's penalty, which carries the fluid's
+    /// tangential force: biased by S (module doc).
+    Stabilized,
+    /// Of L + S at a larger θ than the schedule's last, which failed
+    /// (`smaller_theta_failure`).
+    StabilizedIncomplete,
+}
+
 impl Equilibrium {
     pub fn stable(&self) -> bool {
         self.n_neg == 0
+    }
+
+    /// Which problem this state solves, for a solve run with `tolerance`.
+    pub fn kind(&self, tolerance: f64) -> EquilibriumKind {
+        if self.last.tangential_residual < tolerance {
+            EquilibriumKind::Discrete
+        } else if self.smaller_theta_failure.is_some() {
+            EquilibriumKind::StabilizedIncomplete
+        } else {
+            EquilibriumKind::Stabilized
+        }
     }
     /// Newton steps taken (records with a step).
     pub fn iterations(&self) -> usize {
@@ -467,13 +518,15 @@ impl<'a> NewtonSolver<'a> {
         // smaller θ failed would otherwise repeat the failure, 300 iterations, and no
         // longer restart in 0 iterations).
         let restarting = anchor.is_some();
+        let release = self.settings.release_stabilization;
         let mut theta = anchor.map_or(self.settings.tangential_stiffness, |a| a.theta);
         let mut state = start;
         let mut best: Option<Equilibrium> = None;
         let mut levels = 0;
         let mut escapes = 0;
         loop {
-            let mode = if levels == 0 && restored.is_none() {
+            let releasing = theta == 0.0 && restored.is_none();
+            let mode = if (levels == 0 && restored.is_none()) || releasing {
                 self.settings.mode
             } else {
                 Mode::Stationary
@@ -481,8 +534,13 @@ impl<'a> NewtonSolver<'a> {
             let level = self.anchored(
                 state.clone(),
                 targets,
-                theta,
+                if releasing {
+                    self.settings.min_tangential_stiffness
+                } else {
+                    theta
+                },
                 mode,
+                releasing,
                 restored.take(),
                 history,
                 timings,
@@ -493,25 +551,36 @@ impl<'a> NewtonSolver<'a> {
                     escapes += eq.escapes;
                     eq.anchor_levels = levels;
                     eq.escapes = escapes;
+                    let at_min = theta <= self.settings.min_tangential_stiffness * (1.0 + 1e-12);
                     let done = eq.last.tangential_residual < self.settings.tolerance
-                        || theta <= self.settings.min_tangential_stiffness * (1.0 + 1e-12);
+                        || theta == 0.0
+                        || (at_min && !release);
                     state = eq.state.clone();
                     if done || restarting {
                         return Ok(eq);
                     }
                     best = Some(eq);
-                    theta = (theta / 10.0).max(self.settings.min_tangential_stiffness);
+                    theta = if at_min {
+                        0.0
+                    } else {
+                        (theta / 10.0).max(self.settings.min_tangential_stiffness)
+                    };
                 }
-                // A failure at a smaller θ keeps the last converged, stabilized state,
-                // saying so.
+                // A re-anchored level that fails hands its start to the released
+                // level, which is globalized; a failure of that one keeps the last
+                // converged, stabilized state, saying so.
                 Err(e) => {
+                    if release && theta > 0.0 && !restarting && best.is_some() {
+                        theta = 0.0;
+                        continue;
+                    }
                     return match best {
                         Some(mut eq) => {
                             eq.smaller_theta_failure = Some(e);
                             Ok(eq)
                         }
                         None => Err(e),
-                    }
+                    };
                 }
             }
         }
@@ -526,11 +595,14 @@ impl<'a> NewtonSolver<'a> {
         targets: Targets,
         theta: f64,
         mode: Mode,
+        proximal: bool,
         anchor: Option<&Anchor>,
         history: &mut Vec<Iteration>,
         timings: &mut Timings,
     ) -> Result<Equilibrium, SolveError> {
         let radius = self.vesicle.reduced.radius;
+        // The proximal stiffness σ of a released level (module doc).
+        let mut sigma = theta;
         let minimize = mode == Mode::Minimize;
         let mut state = start;
         let mut stab: Option<Stabilization> = anchor.map(|a| self.kkt.restored(a));
@@ -543,13 +615,15 @@ impl<'a> NewtonSolver<'a> {
             if !self.kkt.assemble(&state, timings) {
                 return Err(SolveError::DegenerateStart);
             }
-            let stab_now = match stab.take() {
-                Some(s) => s,
-                None => self
-                    .kkt
-                    .stabilization(&state.x, theta, self.kkt.mean_diagonal()),
+            let mut stab_now = match stab.take() {
+                Some(s) if !proximal => s,
+                _ => self.kkt.stabilization(
+                    &state.x,
+                    if proximal { sigma } else { theta },
+                    self.kkt.mean_diagonal(),
+                ),
             };
-            let (mut record, merit) = self.kkt.load(&state, &targets, &stab_now);
+            let (mut record, mut merit) = self.kkt.load(&state, &targets, &stab_now);
             if !record.residual.is_finite() {
                 return Err(SolveError::DegenerateStart);
             }
@@ -589,6 +663,20 @@ impl<'a> NewtonSolver<'a> {
                 Err(_) if minimize => None,
                 Err(source) => return Err(SolveError::Factor { iteration, source }),
             };
+            // A released level makes the reduced Hessian definite with its own
+            // tangential stiffness first: a shift in every direction would also damp
+            // the normal equilibrium (module doc).
+            while proximal
+                && factored.is_none_or(|f| f.reduced_negative > 0)
+                && sigma < self.settings.tangential_stiffness
+            {
+                sigma = (sigma * 10.0).max(self.settings.min_tangential_stiffness * 1e-4);
+                stab_now = self
+                    .kkt
+                    .stabilization(&state.x, sigma, self.kkt.mean_diagonal());
+                (record, merit) = self.kkt.load(&state, &targets, &stab_now);
+                factored = self.kkt.factor(&stab_now, 0.0, timings).ok();
+            }
             if let Some(f) = factored {
                 record.hessian_negative = f.inertia.negative;
                 record.reduced_negative = f.reduced_negative;
@@ -689,6 +777,9 @@ impl<'a> NewtonSolver<'a> {
                 (self.settings.max_step * radius / max_disp.max(f64::MIN_POSITIVE)).min(1.0);
             let mut accepted = None;
             let mut any_finite = false;
+            // Actual over predicted decrease of φ at the first trial (a quadratic
+            // model with its minimum at the full step).
+            let mut first_ratio = None;
             for _ in 0..30 {
                 let trial = State {
                     x: state
@@ -705,6 +796,11 @@ impl<'a> NewtonSolver<'a> {
                     .evaluate(&trial, &targets, &stab_now, None, timings)
                 {
                     any_finite = true;
+                    if first_ratio.is_none() {
+                        let predicted = -alpha * slope * (1.0 - 0.5 * alpha);
+                        let actual = phi0 - m.lagrangian(&targets, tension, pressure, rho);
+                        first_ratio = Some(actual / predicted);
+                    }
                     // Armijo on φ (energy) or, for an unshifted step, on the residual
                     // merit, whose Newton model is φ_r(α) ≈ (1 − α)² φ_r(0).
                     let energy_ok = minimize
@@ -752,6 +848,19 @@ impl<'a> NewtonSolver<'a> {
                 step_length: alpha,
                 ..record
             });
+            // σ of a released level follows the step's success, as a trust region
+            // does: a full step lets the next go further, a halved one restrains it.
+            if proximal {
+                let ratio = first_ratio.unwrap_or(0.0);
+                if ratio < 0.25 {
+                    sigma = (sigma * 4.0).max(self.settings.min_tangential_stiffness * 1e-6);
+                } else if ratio > 0.75 && alpha == 1.0 {
+                    sigma /= 4.0;
+                }
+                if sigma < self.settings.min_tangential_stiffness * 1e-6 {
+                    sigma = 0.0;
+                }
+            }
             state = next;
             stab = Some(stab_now);
         }
