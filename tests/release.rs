@@ -39,7 +39,11 @@ fn the_released_prolate_is_an_equilibrium_in_every_direction() {
     // The stabilized state carries a tangential force, and its virial shows in the
     // scale identity: what the released level must remove.
     assert_eq!(stabilized.kind(tolerance), EquilibriumKind::Stabilized);
-    assert!(stabilized.last.tangential_residual > 1e-6, "{:?}", stabilized.last);
+    assert!(
+        stabilized.last.tangential_residual > 1e-6,
+        "{:?}",
+        stabilized.last
+    );
     let biased = scale_identity(&v, &stabilized);
     assert!(biased > 1e-7, "stabilized scale identity {biased:e}");
 
@@ -58,7 +62,10 @@ fn the_released_prolate_is_an_equilibrium_in_every_direction() {
         released.stabilization_energy
     );
     let exact = scale_identity(&v, &released);
-    assert!(exact < 1e-9, "released scale identity {exact:e} (stabilized {biased:e})");
+    assert!(
+        exact < 1e-9,
+        "released scale identity {exact:e} (stabilized {biased:e})"
+    );
     assert!(released.stable(), "n_neg {}", released.n_neg);
     // The discrete energy without the stabilization's hold is lower.
     assert!(
@@ -86,5 +93,8 @@ fn a_released_state_restarts_in_zero_iterations() {
         .expect("a released state is its own solution");
     assert_eq!(again.iterations(), 0, "{:?}", again.history);
     assert_eq!(again.state.x, released.state.x);
-    assert_eq!(again.state.tension.to_bits(), released.state.tension.to_bits());
+    assert_eq!(
+        again.state.tension.to_bits(),
+        released.state.tension.to_bits()
+    );
 }

@@ -20,7 +20,7 @@ pub use crate::numerics::linear::{FactorError, Inertia, LinearSolverStats, Symme
 pub use crate::numerics::ordering::Ordering;
 pub use kkt::KktSystem;
 pub use newton::{
-    Equilibrium, EquilibriumKind, Failure, Iteration, Mode, NewtonSettings, NewtonSolver, SolveError, Timings,
-    FLOOR_BAND,
+    Equilibrium, EquilibriumKind, Failure, Iteration, Mode, NewtonSettings, NewtonSolver,
+    SolveError, Timings, FLOOR_BAND,
 };
 pub use stabilization::{Anchor, Stabilization};
