@@ -489,6 +489,10 @@ fn solve_a_fluid_prolate_to_the_axisymmetric_reference() {
     assert_eq!(s["init"], "prolate");
     assert_eq!(s["stable"], Value::Bool(true), "{s}");
     assert_eq!(number(&s, "n_neg"), 0.0);
+    // The default solve keeps the fluid's tangential force in its stabilization, and
+    // says so (the tangential residual is above the tolerance).
+    assert_eq!(s["equilibrium"], "stabilized", "{s}");
+    assert!(number(&s, "tangential_residual") > 1e-10, "{s}");
     let vbar = number(&s, "vbar");
     assert!((vbar - 0.9).abs() < 1e-9, "vbar = {vbar}");
     assert!(number(&s, "residual") < 1e-9, "{s}");
