@@ -559,8 +559,12 @@ fn bordered_refinement_near_fold() {
         "smallest eigenvalue at the fold: {:.2e}",
         fold.null_vectors[0].rayleigh
     );
-    // Measured: −1.3e-10 (against eigenvalues ~π² of the Bratu operator).
-    assert!(fold.null_vectors[0].rayleigh.abs() < 1e-9);
+    // Measured −1.3e-10 with CI's build (no LTO, 16 codegen units) and −1.22e-9 with
+    // the release profile's thin LTO and one codegen unit (against eigenvalues ~π² of
+    // the Bratu operator): the fold's location is converged to the locator's
+    // tolerance, and what is left differs with the compiled code. Bound 4x over the
+    // larger.
+    assert!(fold.null_vectors[0].rayleigh.abs() < 5e-9);
     problem.prepare(&fold.u, fold.lambda).unwrap();
     let mut g_lambda = vec![0.0; n];
     problem

@@ -3,16 +3,8 @@
 
 mod common;
 
-use common::cli::{arg, fails_with, json, number, scratch};
-use std::path::PathBuf;
+use common::cli::{arg, fails_with, json, level2_mesh, number, scratch};
 use vesicle::io::run_file::RunFile;
-
-/// The level-2 icosphere, written once per test process.
-fn level2_mesh(name: &str) -> PathBuf {
-    let path = scratch(name);
-    common::cli::write_icosphere(2, &path);
-    path
-}
 
 #[test]
 fn prolate_trace_from_097_to_085_agrees_with_direct_solves() {

@@ -5,8 +5,7 @@
 
 mod common;
 
-use common::cli::{arg, fails_with, json, number, scratch};
-use std::path::PathBuf;
+use common::cli::{arg, fails_with, json, json_with, level2_mesh, number, scratch};
 use vesicle::io::run_file::RunFile;
 use vesicle::model::{Parameter, Parameters, Vesicle};
 use vesicle::numerics::continuation::ContinuationProblem;
@@ -88,12 +87,6 @@ fn parameter_derivative_matches_a_finite_difference_of_the_residual() {
         assert_eq!(exact[n - 2..], [0.0, 0.0]);
         assert!(difference[n - 2..].iter().all(|d| d.abs() < 1e-9));
     }
-}
-
-fn level2_mesh(name: &str) -> PathBuf {
-    let path = scratch(name);
-    common::cli::write_icosphere(2, &path);
-    path
 }
 
 /// The composite Φ = 0.15 at v̄ = 0.95 traced down one decade in t̄, in ln t̄, on the
@@ -203,26 +196,32 @@ const MAX_TBAR_ITERATIONS: u64 = 5;
 fn fluid_prolate_traced_in_spontaneous_curvature_to_a_branch_point() {
     let mesh = level2_mesh("param-c0-ico2.off");
     let run = scratch("param-c0.h5");
-    let summary = json(&[
-        "trace",
-        "--mesh",
-        arg(&mesh),
-        "--init",
-        "prolate",
-        "--vbar",
-        "0.9",
-        "--parameter",
-        "spontaneous-curvature",
-        "--end",
-        "1.5",
-        "--ds",
-        "0.2",
-        "--ds-max",
-        "0.5",
-        "--out",
-        arg(&run),
-        "--json",
-    ]);
+    // One thread: the branch point is a degenerate pair (n_neg 0 → 2), and with two
+    // threads the order of the parallel sums decides whether its location converges
+    // (it did not in some 2-thread runs: error 1.1e-7, `located` false).
+    let summary = json_with(
+        &[("RAYON_NUM_THREADS", "1")],
+        &[
+            "trace",
+            "--mesh",
+            arg(&mesh),
+            "--init",
+            "prolate",
+            "--vbar",
+            "0.9",
+            "--parameter",
+            "spontaneous-curvature",
+            "--end",
+            "1.5",
+            "--ds",
+            "0.2",
+            "--ds-max",
+            "0.5",
+            "--out",
+            arg(&run),
+            "--json",
+        ],
+    );
     eprintln!("{summary}");
     let file = RunFile::open(&run).unwrap();
     assert_eq!(

@@ -6,8 +6,15 @@ use std::process::{Command, Output};
 
 /// Runs the binary from the repository root, so that `meshes/...` paths work.
 pub fn vesicle(args: &[&str]) -> Output {
+    vesicle_with(&[], args)
+}
+
+/// [`vesicle`] with environment variables set for the run (e.g. one thread, for a
+/// result that must not depend on the order of the parallel sums).
+pub fn vesicle_with(env: &[(&str, &str)], args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_vesicle"))
         .args(args)
+        .envs(env.iter().copied())
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("the vesicle binary runs")
@@ -24,7 +31,12 @@ pub fn stderr(out: &Output) -> String {
 /// Runs a command that must succeed and parses the last line of its stdout, which
 /// `--json` guarantees to be exactly one JSON object.
 pub fn json(args: &[&str]) -> Value {
-    let out = vesicle(args);
+    json_with(&[], args)
+}
+
+/// [`json`] with environment variables set for the run ([`vesicle_with`]).
+pub fn json_with(env: &[(&str, &str)], args: &[&str]) -> Value {
+    let out = vesicle_with(env, args);
     assert!(out.status.success(), "{args:?} failed: {}", stderr(&out));
     let text = stdout(&out);
     let last = text.lines().last().expect("some output");
@@ -88,6 +100,13 @@ pub fn icosphere_mesh(level: u32, solid_fraction: Option<&str>, path: &Path) -> 
 /// Writes the level-`level` icosphere to `path` with `vesicle mesh icosphere`.
 pub fn write_icosphere(level: u32, path: &Path) {
     icosphere_mesh(level, None, path);
+}
+
+/// The level-2 icosphere written to `scratch(name)` (the trace tests' net).
+pub fn level2_mesh(name: &str) -> PathBuf {
+    let path = scratch(name);
+    write_icosphere(2, &path);
+    path
 }
 
 /// Runs `vesicle solve ARGS -o scratch(name)`, which must succeed; returns the run.
