@@ -32,7 +32,7 @@ use vesicle::model::Targets;
 use vesicle::model::{Parameters, Vesicle};
 use vesicle::numerics::ordering::{self, Ordering};
 use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
-use vesicle::solve::SymmetricFactor;
+use vesicle::solve::{Kernel, SymmetricFactor};
 use vesicle::stability::ReducedSpace;
 use vesicle::validation::axisymmetric::{self, Branch};
 
@@ -138,7 +138,9 @@ fn reduced_matrix(v: &Vesicle) -> Matrix {
 
 /// nnz(L), symbolic seconds, and per thread count the median numeric factorization
 /// and solve.
-type Timed = (usize, f64, Vec<(usize, f64, f64)>);
+/// nnz(L), the symbolic analysis, and per thread count: the numeric LDLᵀ (ours,
+/// faer's kernel, their pairwise ratio) and one solve.
+type Timed = (usize, f64, Vec<(usize, (f64, f64, f64), f64)>);
 
 fn time_factor(
     m: &Matrix,
@@ -181,16 +183,26 @@ fn time_factor(
             .expect("symbolic analysis");
             let s = start.elapsed().as_secs_f64();
             nnz = f.factor_nnz();
+            // The two numeric kernels in turn, so that a drift of the machine's speed
+            // meets both alike.
+            let time = |f: &mut SymmetricFactor, kernel| {
+                let start = Instant::now();
+                f.factor_with(&m.values, kernel).expect("factorization");
+                start.elapsed().as_secs_f64()
+            };
+            time(&mut f, Kernel::SubtreeParallel);
+            time(&mut f, Kernel::Faer);
+            let (ours, faers): (Vec<f64>, Vec<f64>) = (0..reps)
+                .map(|_| {
+                    (
+                        time(&mut f, Kernel::SubtreeParallel),
+                        time(&mut f, Kernel::Faer),
+                    )
+                })
+                .unzip();
+            let ratio = median(ours.iter().zip(&faers).map(|(a, b)| a / b).collect());
+            let factor = (median(ours), median(faers), ratio);
             f.factor(&m.values).expect("factorization");
-            let factor = median(
-                (0..reps)
-                    .map(|_| {
-                        let start = Instant::now();
-                        f.factor(&m.values).expect("factorization");
-                        start.elapsed().as_secs_f64()
-                    })
-                    .collect(),
-            );
             let mut rhs = vec![1.0; n];
             let solve = median(
                 (0..reps)
@@ -231,8 +243,9 @@ fn assembly_seconds(v: &Vesicle, threads: usize, reps: usize) -> f64 {
 fn factor_tables(levels: &[usize], scalar_levels: &[usize], threads: &[usize], reps: usize) {
     println!("## One factorization (median of {reps}; wall seconds)\n");
     println!("Control-point Hessian of the fluid prolate start (3 unknowns per vertex), its assembly (gradient + Hessian) beside it.\n");
-    println!("| level | vertices | unknowns | ordering | nnz(L) | symbolic | threads | assembly | numeric LDLᵀ | one solve |");
-    println!("|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|");
+    println!("Numeric LDLᵀ: the solver's subtree-parallel kernel, faer's own supernodal kernel on the same analysis, and the median of their ratio over pairs timed in turn.\n");
+    println!("| level | vertices | unknowns | ordering | nnz(L) | symbolic | threads | assembly | numeric LDLᵀ | faer's kernel | ratio | one solve |");
+    println!("|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for &level in levels {
         let mesh = icosphere(level as u32)
             .expect("icosphere level")
@@ -262,14 +275,14 @@ fn factor_tables(levels: &[usize], scalar_levels: &[usize], threads: &[usize], r
             let (nnz, symbolic, rows) = time_factor(&m, ordering, scalar, threads, reps);
             if rows.is_empty() {
                 println!(
-                    "| {level} | {} | {} | {name} | {nnz} | {symbolic:.3} | — | — | — | — |",
+                    "| {level} | {} | {} | {name} | {nnz} | {symbolic:.3} | — | — | — | — | — | — |",
                     v.n_vertices(),
                     m.n()
                 );
             }
-            for (k, (t, f, s)) in rows.into_iter().enumerate() {
+            for (k, (t, (f, faer, ratio), s)) in rows.into_iter().enumerate() {
                 println!(
-                    "| {level} | {} | {} | {name} | {nnz} | {symbolic:.3} | {t} | {:.4} | {f:.4} | {s:.5} |",
+                    "| {level} | {} | {} | {name} | {nnz} | {symbolic:.3} | {t} | {:.4} | {f:.4} | {faer:.4} | {ratio:.3} | {s:.5} |",
                     v.n_vertices(),
                     m.n(),
                     assembly[k],
@@ -278,8 +291,8 @@ fn factor_tables(levels: &[usize], scalar_levels: &[usize], threads: &[usize], r
         }
     }
     println!("\nReduced Hessian of the stability analysis (normal displacement on fluid vertices, full on solid ones).\n");
-    println!("| level | vesicle | unknowns | ordering | nnz(L) | symbolic | threads | numeric LDLᵀ | one solve |");
-    println!("|---:|---|---:|---|---:|---:|---:|---:|---:|");
+    println!("| level | vesicle | unknowns | ordering | nnz(L) | symbolic | threads | numeric LDLᵀ | faer's kernel | ratio | one solve |");
+    println!("|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     for &level in levels {
         for (name, parameters) in [
             ("fluid", Parameters::default()),
@@ -306,12 +319,12 @@ fn factor_tables(levels: &[usize], scalar_levels: &[usize], threads: &[usize], r
                 let (nnz, symbolic, rows) = time_factor(&m, ordering, false, threads, reps);
                 if rows.is_empty() {
                     println!(
-                        "| {level} | {name} | {} | {oname} | {nnz} | {symbolic:.3} | — | — | — |",
+                        "| {level} | {name} | {} | {oname} | {nnz} | {symbolic:.3} | — | — | — | — | — |",
                         m.n()
                     );
                 }
-                for (t, f, s) in rows {
-                    println!("| {level} | {name} | {} | {oname} | {nnz} | {symbolic:.3} | {t} | {f:.4} | {s:.5} |", m.n());
+                for (t, (f, faer, ratio), s) in rows {
+                    println!("| {level} | {name} | {} | {oname} | {nnz} | {symbolic:.3} | {t} | {f:.4} | {faer:.4} | {ratio:.3} | {s:.5} |", m.n());
                 }
             }
         }

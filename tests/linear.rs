@@ -4,13 +4,13 @@
 
 mod common;
 
-use common::cli::json;
+use common::cli::{json, json_with};
 use common::states::ellipsoid;
 use nalgebra::{DMatrix, SymmetricEigen};
 use vesicle::energy::Order;
 use vesicle::model::Vesicle;
 use vesicle::numerics::ordering::{self, Ordering};
-use vesicle::solve::SymmetricFactor;
+use vesicle::solve::{Kernel, SymmetricFactor};
 
 /// Upper-CSC values of the Hessian of the Lagrangian at the vesicle's own vertices,
 /// with least-squares-like multipliers (indefinite: negative tension and pressure).
@@ -114,9 +114,16 @@ fn inertia_is_the_dense_eigenvalue_count_for_every_ordering() {
             shifted[d] -= sigma;
         }
         for f in &mut factors {
-            let inertia = f.factor(&shifted).unwrap();
-            assert_eq!(inertia.negative, k, "{:?} at σ = {sigma:e}", f.ordering());
-            assert_eq!(inertia.positive, n - k);
+            for kernel in [Kernel::SubtreeParallel, Kernel::Faer] {
+                let inertia = f.factor_with(&shifted, kernel).unwrap();
+                assert_eq!(
+                    inertia.negative,
+                    k,
+                    "{:?} {kernel:?} at σ = {sigma:e}",
+                    f.ordering()
+                );
+                assert_eq!(inertia.positive, n - k);
+            }
         }
         checked += 1;
     }
@@ -158,6 +165,70 @@ fn inertia_is_the_dense_eigenvalue_count_for_every_ordering() {
     }
 }
 
+/// The pivots and the solution of `b` by one kernel.
+fn factor_and_solve(
+    f: &mut SymmetricFactor,
+    values: &[f64],
+    kernel: Kernel,
+    b: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    f.factor_with(values, kernel).unwrap();
+    let mut x = b.to_vec();
+    f.solve_in_place(&mut x, 1);
+    (f.pivots(), x)
+}
+
+fn max_relative_difference(a: &[f64], b: &[f64]) -> f64 {
+    let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
+
+#[test]
+fn the_subtree_parallel_kernel_agrees_with_faers_own() {
+    // Level 4 (7,686 unknowns, nested dissection): a top set of separators and four
+    // lists of subtrees. The Hessian of the Lagrangian (indefinite, as Newton factors
+    // it) and the same shifted to positive definite.
+    // Measured (this test, --nocapture): pivots 7.4e-8 and solution 7.0e-8 apart for
+    // the indefinite matrix, 6.6e-16 and 1.1e-15 for the definite one.
+    // The Hessian's exact zero modes (translations) are moved to −σ, so that no
+    // pivot's sign is decided by round-off.
+    let v = ellipsoid(4, 1.5);
+    let mut h = hessian(&v);
+    let p = v.assembler.pattern();
+    let n = p.n_dofs();
+    let big = h.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mut definite = h.clone();
+    for j in 0..n {
+        h[p.col_ptr()[j + 1] - 1] -= 1e-6 * big;
+        definite[p.col_ptr()[j + 1] - 1] += big;
+    }
+    let b: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+    let mut f = factor(&v, Ordering::NestedDissection);
+    for (values, pivot_bound, solution_bound) in [(&h, 1e-6, 1e-6), (&definite, 1e-14, 1e-14)] {
+        let inertia = f.factor_with(values, Kernel::Faer).unwrap();
+        let reference = factor_and_solve(&mut f, values, Kernel::Faer, &b);
+        assert_eq!(
+            f.factor_with(values, Kernel::SubtreeParallel).unwrap(),
+            inertia
+        );
+        let ours = factor_and_solve(&mut f, values, Kernel::SubtreeParallel, &b);
+        let (dp, dx) = (
+            max_relative_difference(&ours.0, &reference.0),
+            max_relative_difference(&ours.1, &reference.1),
+        );
+        eprintln!(
+            "pivots {dp:e}, solution {dx:e} (negative pivots {})",
+            inertia.negative
+        );
+        assert!(dp < pivot_bound, "pivots differ by {dp:e}");
+        assert!(dx < solution_bound, "solutions differ by {dx:e}");
+    }
+}
+
 /// Factors and solves in a pool of `threads` threads; the pivots and the solution.
 fn factor_in_pool(v: &Vesicle, values: &[f64], threads: usize) -> (Vec<u64>, Vec<u64>) {
     let pool = rayon::ThreadPoolBuilder::new()
@@ -179,8 +250,8 @@ fn factor_in_pool(v: &Vesicle, values: &[f64], threads: usize) -> (Vec<u64>, Vec
 
 #[test]
 fn factorization_and_solves_are_bitwise_identical_for_one_and_two_threads() {
-    // Level 5 (30,726 unknowns): separators large enough that faer splits the dense
-    // supernode work among threads.
+    // Level 5 (30,726 unknowns): a top set of separators and four lists of subtrees
+    // run on the pool's threads, and faer's solves split their work among them.
     let v = ellipsoid(5, 1.5);
     let mut h = hessian(&v);
     // Positive definite (a large diagonal shift), so that every factorization succeeds.
@@ -196,6 +267,37 @@ fn factorization_and_solves_are_bitwise_identical_for_one_and_two_threads() {
         one.1 == two.1,
         "the solutions differ between 1 and 2 threads"
     );
+}
+
+#[test]
+fn a_whole_solve_is_bitwise_identical_for_one_and_two_threads() {
+    // Level 4 (7,686 unknowns, nested dissection, the subtree-parallel kernel): the
+    // assembly, the factorizations and the solves keep their bits, so the whole
+    // Newton history and the state reached do.
+    let run = |threads: &str| {
+        json_with(
+            &[("RAYON_NUM_THREADS", threads)],
+            &[
+                "solve",
+                "--mesh",
+                "meshes/icosphere-4.off",
+                "--init",
+                "prolate",
+                "--aspect",
+                "1.5",
+                "--vbar",
+                "0.8",
+                "--stationary",
+                "--json",
+            ],
+        )
+    };
+    let (one, two) = (run("1"), run("2"));
+    assert_eq!(one["linear_solver"]["ordering"], "nested-dissection");
+    for key in ["residual_history", "energy", "tension", "pressure", "n_neg"] {
+        assert_eq!(one[key], two[key], "{key} differs between 1 and 2 threads");
+    }
+    assert!(one["iterations"].as_u64().unwrap() > 3);
 }
 
 /// `vesicle solve --json` on the level-3 prolate (AMD: 1,926 unknowns).

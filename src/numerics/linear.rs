@@ -19,15 +19,18 @@
 //! factorizations and their time ([`LinearSolverStats`]).
 //!
 //! # Threads and reproducibility
-//! The numeric factorization and the solves run on the rayon pool
-//! (`Par::rayon` with the pool's thread count, read when the factor is made). faer's
-//! supernodal LDLᵀ visits the supernodes in a fixed order and splits only the dense
-//! work inside a supernode among threads; the ordering (fixed-seed METIS, or AMD)
-//! depends on the pattern alone. Whether L is bitwise the same for every thread
-//! count is measured, not assumed: tests/linear.rs factors one matrix in pools of 1
-//! and 2 threads and compares the bits (validation/PERFORMANCE.md states what holds).
+//! A supernodal analysis is factored by [`super::supernodal`]: independent subtrees
+//! of the elimination tree in parallel on the rayon pool, sequential dense kernels,
+//! every sum in an order fixed by the analysis, so L's bits do not depend on the
+//! thread count. A simplicial one (small or very sparse matrices) and
+//! [`Kernel::Faer`] use faer's own kernel (`Par::rayon` with the pool's thread
+//! count, read when the factor is made); the solves are faer's, sequential. The ordering (fixed-seed
+//! METIS, or AMD) depends on the pattern alone. tests/linear.rs factors one matrix
+//! in pools of 1 and 2 threads and compares the bits (validation/PERFORMANCE.md
+//! states what holds).
 
 use super::ordering::{self, Ordering, OrderingError};
+use super::supernodal::{self, Plan, Scratch};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::perm::PermRef;
@@ -39,6 +42,19 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 use std::sync::Arc;
 use std::time::Instant;
+
+/// The numeric LDLᵀ kernel of a supernodal analysis (a simplicial one, for small or
+/// very sparse matrices, is always factored by faer).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// [`super::supernodal`]: left-looking, independent subtrees in parallel; the bits
+    /// of L do not depend on the thread count.
+    SubtreeParallel,
+    /// faer's `factorize_numeric_ldlt`: the supernodes one after another, threads
+    /// only inside each one's dense work. The reference the tests and the
+    /// benchmark compare with.
+    Faer,
+}
 
 /// Counts of negative, zero and positive eigenvalues.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -143,6 +159,9 @@ struct Analysis {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     symbolic: SymbolicCholesky<usize>,
+    /// The subtree-parallel numeric factorization's plan, for a supernodal analysis
+    /// ([`super::supernodal`]); a simplicial one is factored by faer.
+    plan: Option<Plan>,
     ordering: Ordering,
     symbolic_s: f64,
 }
@@ -151,7 +170,10 @@ struct Analysis {
 pub struct SymmetricFactor {
     analysis: Arc<Analysis>,
     l_values: Vec<f64>,
-    factor_buffer: MemBuffer,
+    /// faer's scratch (a simplicial analysis, or [`Kernel::Faer`]); empty until used.
+    factor_buffer: Option<MemBuffer>,
+    /// One [`Scratch`] per list of subtrees (a supernodal analysis).
+    scratch: Vec<Scratch>,
     solve_buffer: MemBuffer,
     solve_columns: usize,
     factored: bool,
@@ -203,11 +225,18 @@ impl SymmetricFactor {
         let symbolic =
             factorize_symbolic_cholesky(sym, Side::Upper, order, CholeskySymbolicParams::default())
                 .map_err(|e| FactorError::Symbolic(format!("{e:?}")))?;
+        // The order faer factors in: ours, or the AMD it computed.
+        let inverse = symbolic.perm().map(|p| p.arrays().1);
+        let plan = match symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(s) => Some(Plan::new(s, &col_ptr, &row_idx, inverse)),
+            SymbolicCholeskyRaw::Simplicial(_) => None,
+        };
         let analysis = Analysis {
             n,
             col_ptr,
             row_idx,
             symbolic,
+            plan,
             ordering,
             symbolic_s: t.elapsed().as_secs_f64(),
         };
@@ -220,12 +249,16 @@ impl SymmetricFactor {
     fn on(analysis: Arc<Analysis>) -> Self {
         let par = Par::rayon(rayon::current_num_threads());
         let symbolic = &analysis.symbolic;
-        let factor_buffer =
-            MemBuffer::new(symbolic.factorize_numeric_ldlt_scratch::<f64>(par, Default::default()));
-        let solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
+        // faer's scratch is allocated when its kernel is first used.
+        let scratch = match &analysis.plan {
+            Some(plan) => Scratch::for_lists(plan),
+            None => Vec::new(),
+        };
+        let solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         SymmetricFactor {
             l_values: vec![0.0; symbolic.len_val()],
-            factor_buffer,
+            factor_buffer: None,
+            scratch,
             solve_buffer,
             solve_columns: 1,
             factored: false,
@@ -287,19 +320,40 @@ impl SymmetricFactor {
 
     /// Numeric LDLᵀ of the matrix with upper-triangle `values`; returns its inertia.
     pub fn factor(&mut self, values: &[f64]) -> Result<Inertia, FactorError> {
+        self.factor_with(values, Kernel::SubtreeParallel)
+    }
+
+    /// [`Self::factor`] by the given numeric kernel (the same L up to round-off).
+    pub fn factor_with(&mut self, values: &[f64], kernel: Kernel) -> Result<Inertia, FactorError> {
         let t = Instant::now();
-        let result = self.factor_numeric(values);
+        let result = self.factor_numeric(values, kernel);
         self.factorizations += 1;
         self.factorization_s += t.elapsed().as_secs_f64();
         result
     }
 
-    fn factor_numeric(&mut self, values: &[f64]) -> Result<Inertia, FactorError> {
+    fn factor_numeric(&mut self, values: &[f64], kernel: Kernel) -> Result<Inertia, FactorError> {
         self.factored = false;
         let a = &*self.analysis;
+        if let (SymbolicCholeskyRaw::Supernodal(s), Some(plan), Kernel::SubtreeParallel) =
+            (a.symbolic.raw(), &a.plan, kernel)
+        {
+            supernodal::factor(s, plan, &mut self.scratch, values, &mut self.l_values)
+                .map_err(|index| FactorError::ZeroPivot { index })?;
+            let inertia = inertia_of(&a.symbolic, &self.l_values)?;
+            self.factored = true;
+            return Ok(inertia);
+        }
+        let par = self.par;
+        let buffer = self.factor_buffer.get_or_insert_with(|| {
+            MemBuffer::new(
+                a.symbolic
+                    .factorize_numeric_ldlt_scratch::<f64>(par, Default::default()),
+            )
+        });
         let sym = SymbolicSparseColMatRef::new_checked(a.n, a.n, &a.col_ptr, None, &a.row_idx);
         let matrix = SparseColMatRef::new(sym, values);
-        let stack = MemStack::new(&mut self.factor_buffer);
+        let stack = MemStack::new(buffer);
         a.symbolic
             .factorize_numeric_ldlt(
                 &mut self.l_values,
@@ -327,13 +381,16 @@ impl SymmetricFactor {
         assert_eq!(rhs.len(), n * k);
         let symbolic = &self.analysis.symbolic;
         if k > self.solve_columns {
-            self.solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(k, self.par));
+            self.solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(k, Par::Seq));
             self.solve_columns = k;
         }
         let ldlt = LdltRef::new(symbolic, &self.l_values);
         let mat = MatMut::from_column_major_slice_mut(rhs, n, k);
         let stack = MemStack::new(&mut self.solve_buffer);
-        ldlt.solve_in_place_with_conj(Conj::No, mat, self.par, stack);
+        // Sequential: faer's parallel solve splits its sums by the thread count at
+        // level-6 sizes (a whole solve's bits then differ between 1 and 2 threads), and
+        // on two threads it was slower there (validation/PERFORMANCE.md).
+        ldlt.solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack);
     }
 }
 

@@ -3,6 +3,7 @@
 //! - [`random`]: a seeded random source for reproducible checks and start vectors;
 //! - [`ordering`]: fill-reducing orderings (nested dissection by METIS, AMD);
 //! - [`linear`]: sparse symmetric LDLᵀ factorization with inertia (faer);
+//! - [`supernodal`]: its numeric supernodal factorization, parallel over subtrees;
 //! - [`lanczos`]: thick-restart Lanczos for the extreme eigenvalues of an operator
 //!   self-adjoint in a diagonal inner product;
 //! - [`roots`]: bracketed scalar root finding (Illinois regula falsi);
@@ -16,3 +17,4 @@ pub mod linear;
 pub mod ordering;
 pub mod random;
 pub mod roots;
+pub mod supernodal;

@@ -16,7 +16,9 @@ pub mod newton;
 pub mod stabilization;
 pub mod trace;
 
-pub use crate::numerics::linear::{FactorError, Inertia, LinearSolverStats, SymmetricFactor};
+pub use crate::numerics::linear::{
+    FactorError, Inertia, Kernel, LinearSolverStats, SymmetricFactor,
+};
 pub use crate::numerics::ordering::Ordering;
 pub use kkt::KktSystem;
 pub use newton::{

@@ -51,7 +51,15 @@ impl SurfaceIntegrals {
                 }
                 Ok(acc)
             })
-            .try_reduce(SurfaceIntegrals::default, |a, b| Ok(a.add(b)))
+            .collect::<Result<Vec<_>, _>>()
+            // Summed in element order, not by rayon's reduction tree: the tree follows
+            // the thread count, and these integrals set the vesicle's area target, so
+            // its bits (and every solve after it) would too.
+            .map(|elements| {
+                elements
+                    .into_iter()
+                    .fold(SurfaceIntegrals::default(), SurfaceIntegrals::add)
+            })
     }
 
     /// Integrals over the whole closed surface.
