@@ -196,9 +196,11 @@ const MAX_TBAR_ITERATIONS: u64 = 5;
 fn fluid_prolate_traced_in_spontaneous_curvature_to_a_branch_point() {
     let mesh = level2_mesh("param-c0-ico2.off");
     let run = scratch("param-c0.h5");
-    // One thread: the branch point is a degenerate pair (n_neg 0 → 2), and with two
-    // threads the order of the parallel sums decides whether its location converges
-    // (it did not in some 2-thread runs: error 1.1e-7, `located` false).
+    // One thread, and a measured fragility: the branch point is a degenerate pair
+    // (n_neg 0 → 2) whose location converges or not with the last bit of the area
+    // target (it failed when the target was rayon's reduction on two threads, and with
+    // an element-order sum: error 5.4e-8, `located` false; it passes with the pairwise
+    // sum the target now uses, on any thread count).
     let summary = json_with(
         &[("RAYON_NUM_THREADS", "1")],
         &[

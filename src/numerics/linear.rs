@@ -19,10 +19,10 @@
 //! factorizations and their time ([`LinearSolverStats`]).
 //!
 //! # Threads and reproducibility
-//! A supernodal analysis is factored by [`super::supernodal`]: independent subtrees
+//! A supernodal nested-dissection analysis is factored by [`super::supernodal`]: independent subtrees
 //! of the elimination tree in parallel on the rayon pool, sequential dense kernels,
 //! every sum in an order fixed by the analysis, so L's bits do not depend on the
-//! thread count. A simplicial one (small or very sparse matrices) and
+//! thread count. Any other analysis (AMD: small matrices) and
 //! [`Kernel::Faer`] use faer's own kernel (`Par::rayon` with the pool's thread
 //! count, read when the factor is made); the solves are faer's, sequential. The ordering (fixed-seed
 //! METIS, or AMD) depends on the pattern alone. tests/linear.rs factors one matrix
@@ -43,8 +43,8 @@ use faer::{Conj, MatMut, Par, Side};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// The numeric LDLᵀ kernel of a supernodal analysis (a simplicial one, for small or
-/// very sparse matrices, is always factored by faer).
+/// The numeric LDLᵀ kernel of a supernodal nested-dissection analysis (any other is
+/// factored by faer).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kernel {
     /// [`super::supernodal`]: left-looking, independent subtrees in parallel; the bits
@@ -225,11 +225,17 @@ impl SymmetricFactor {
         let symbolic =
             factorize_symbolic_cholesky(sym, Side::Upper, order, CholeskySymbolicParams::default())
                 .map_err(|e| FactorError::Symbolic(format!("{e:?}")))?;
-        // The order faer factors in: ours, or the AMD it computed.
+        // The subtree-parallel kernel where the tree has independent subtrees worth
+        // running in parallel: a nested-dissection order (from 6,000 unknowns in
+        // the automatic choice). Below, on AMD's long chains, it gains nothing over
+        // faer's kernel (validation/PERFORMANCE.md), which keeps those solves as
+        // they were.
         let inverse = symbolic.perm().map(|p| p.arrays().1);
-        let plan = match symbolic.raw() {
-            SymbolicCholeskyRaw::Supernodal(s) => Some(Plan::new(s, &col_ptr, &row_idx, inverse)),
-            SymbolicCholeskyRaw::Simplicial(_) => None,
+        let plan = match (symbolic.raw(), ordering) {
+            (SymbolicCholeskyRaw::Supernodal(s), Ordering::NestedDissection) => {
+                Some(Plan::new(s, &col_ptr, &row_idx, inverse))
+            }
+            _ => None,
         };
         let analysis = Analysis {
             n,

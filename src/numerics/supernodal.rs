@@ -1,6 +1,7 @@
 //! Numeric supernodal LDLᵀ, parallel over independent subtrees of the elimination
 //! tree, on faer's symbolic analysis and in faer's storage of L (so that faer's
-//! solves read it).
+//! solves read it). Used for nested-dissection orders, whose trees split into
+//! independent subtrees (`super::linear` chooses).
 //!
 //! With the fill-reducing order P, `B = P A Pᵀ = L D Lᵀ` is computed left-looking
 //! supernode by supernode: a supernode s (columns `s₀..s₁` of L, all with the row

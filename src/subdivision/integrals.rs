@@ -52,14 +52,11 @@ impl SurfaceIntegrals {
                 Ok(acc)
             })
             .collect::<Result<Vec<_>, _>>()
-            // Summed in element order, not by rayon's reduction tree: the tree follows
-            // the thread count, and these integrals set the vesicle's area target, so
-            // its bits (and every solve after it) would too.
-            .map(|elements| {
-                elements
-                    .into_iter()
-                    .fold(SurfaceIntegrals::default(), SurfaceIntegrals::add)
-            })
+            // Summed pairwise in a tree fixed by the element count, not by rayon's
+            // reduction tree: that tree follows the thread count, and these integrals
+            // set the vesicle's area target, so its bits (and every solve after it)
+            // would too.
+            .map(|elements| pairwise_sum(&elements))
     }
 
     /// Integrals over the whole closed surface.
@@ -70,5 +67,17 @@ impl SurfaceIntegrals {
     /// Reduced volume `v̄ = sqrt(36π) V / A^{3/2}` (1 for a sphere).
     pub fn reduced_volume(&self) -> f64 {
         (36.0 * PI).sqrt() * self.volume / self.area.powf(1.5)
+    }
+}
+
+/// The sum of `parts`, halving recursively (a tree fixed by the count alone).
+fn pairwise_sum(parts: &[SurfaceIntegrals]) -> SurfaceIntegrals {
+    match parts.len() {
+        0 => SurfaceIntegrals::default(),
+        1 => parts[0],
+        n => {
+            let (a, b) = parts.split_at(n / 2);
+            pairwise_sum(a).add(pairwise_sum(b))
+        }
     }
 }
