@@ -337,6 +337,20 @@ fn a_solve_reports_its_linear_algebra() {
     // The stability analysis: one count of the final state.
     assert_eq!(ls["stability"]["factorizations"], 1, "{ls}");
     assert!(ls["stability"]["factor_nnz"].as_u64().unwrap() > 0);
+    // Assemblies: no state's ∇²L is assembled twice. The start of each anchored
+    // level is the last iterate of the one before, and a first line-search trial
+    // assembled with its Hessian is, once accepted, the next iterate's: one ∇²L for
+    // the start, one per step, and those of rejected trials.
+    let t = &s["timings"];
+    let count = |k: &str| t[k].as_u64().unwrap();
+    let steps = s["residual_history"].as_array().unwrap().len() as u64 - levels;
+    assert_eq!(steps, iterations, "{s}");
+    assert_eq!(
+        count("hessian_assemblies"),
+        1 + steps + count("discarded_hessian_assemblies"),
+        "{t}"
+    );
+    assert!(count("discarded_hessian_assemblies") < steps / 4, "{t}");
 
     // Minimizing: the physical-escape check and the reported n_neg count the same
     // final state once.

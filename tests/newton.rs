@@ -262,3 +262,106 @@ fn pressure_is_the_derivative_of_the_energy_with_respect_to_volume() {
         pressure / 6.0
     );
 }
+
+/// The bits a KKT system loads for state `s`: its residual record and merit, and the
+/// Newton step of its factorization (which reads every Hessian entry), with a fixed
+/// stabilization anchored at `anchor`. `hessians` is the number of Hessian assemblies
+/// this took.
+fn loaded_bits(
+    kkt: &mut vesicle::solve::KktSystem,
+    s: &vesicle::model::State,
+    anchor: &[nalgebra::Vector3<f64>],
+    targets: &Targets,
+) -> (Vec<u64>, usize) {
+    let mut timings = vesicle::solve::newton::Timings::default();
+    assert!(kkt.assemble(s, &mut timings));
+    let stab = kkt.stabilization(anchor, 0.1, 1.0);
+    let (record, merit) = kkt.load(s, targets, &stab);
+    let f = kkt.factor(&stab, 0.0, &mut timings).unwrap();
+    let step = kkt.step(&f, merit.constraints(targets)).unwrap().unwrap();
+    let mut bits = vec![
+        record.residual.to_bits(),
+        merit.energy.to_bits(),
+        merit.force.to_bits(),
+        step.dtension.to_bits(),
+        step.dpressure.to_bits(),
+    ];
+    bits.extend(step.dx.iter().map(|d| d.to_bits()));
+    (bits, timings.hessian_assemblies)
+}
+
+/// An assembly is skipped only when it would repeat exactly: the same state at the
+/// same moduli. An adopted line-search trial loads the bits a fresh assembly of it
+/// loads; a changed modulus (a trace in t̄), a changed state or a gradient-only
+/// assembly into the same workspace makes the next load assemble again.
+#[test]
+fn the_kkt_system_reuses_an_assembly_only_of_the_same_state_and_moduli() {
+    use vesicle::model::{Parameter, State};
+    use vesicle::solve::newton::Timings;
+    use vesicle::solve::KktSystem;
+    let v = states::composite_vesicle(2, 1e-2);
+    let g = SurfaceIntegrals::of(&v.surface, &v.mesh.vertices).unwrap();
+    let targets = Targets {
+        fluid_area: v.fluid_area_target,
+        volume: g.volume,
+    };
+    let a = State {
+        x: v.mesh.vertices.clone(),
+        tension: 0.3,
+        pressure: 0.7,
+    };
+    let b = State {
+        x: common::displaced(&a.x, 1e-3, 7),
+        tension: 0.31,
+        pressure: 0.69,
+    };
+    let anchor = a.x.clone();
+    let fresh = |s: &State| loaded_bits(&mut KktSystem::new(&v).unwrap(), s, &anchor, &targets);
+
+    let mut kkt = KktSystem::new(&v).unwrap();
+    let (at_a, n) = loaded_bits(&mut kkt, &a, &anchor, &targets);
+    assert_eq!(n, 1);
+    assert_eq!(
+        loaded_bits(&mut kkt, &a, &anchor, &targets),
+        (at_a.clone(), 0)
+    );
+    // A trial at b with its Hessian, adopted: b is loaded without assembling.
+    let mut timings = Timings::default();
+    let stab = kkt.stabilization(&anchor, 0.1, 1.0);
+    assert!(kkt
+        .evaluate_with_hessian(&b, &targets, &stab, &mut timings)
+        .is_some());
+    kkt.adopt_trial();
+    let (at_b, n) = loaded_bits(&mut kkt, &b, &anchor, &targets);
+    assert_eq!(n, 0);
+    assert_eq!(
+        at_b,
+        fresh(&b).0,
+        "an adopted trial loads what assembling b loads"
+    );
+    assert_ne!(at_a, at_b);
+    // Back to a: assembled again, the same bits as the first time.
+    assert_eq!(
+        loaded_bits(&mut kkt, &a, &anchor, &targets),
+        (at_a.clone(), 1)
+    );
+    // A changed modulus: assembled again, as a fresh system at the new t̄ does.
+    v.set_parameter(Parameter::Tbar, 2e-2).unwrap();
+    let (thicker, n) = loaded_bits(&mut kkt, &a, &anchor, &targets);
+    assert_eq!(n, 1);
+    assert_ne!(thicker, at_a);
+    assert_eq!(thicker, fresh(&a).0);
+    // A gradient-only assembly into the loaded workspace (the consistent
+    // multipliers at b) leaves it stale for a: assembled again.
+    kkt.least_squares_multipliers(&b.x);
+    assert_eq!(loaded_bits(&mut kkt, &a, &anchor, &targets), (thicker, 1));
+    // A gradient-only trial after a Hessian one: nothing to adopt.
+    assert!(kkt
+        .evaluate_with_hessian(&b, &targets, &stab, &mut timings)
+        .is_some());
+    assert!(kkt
+        .evaluate(&b, &targets, &stab, None, &mut timings)
+        .is_some());
+    kkt.adopt_trial();
+    assert_eq!(loaded_bits(&mut kkt, &a, &anchor, &targets).1, 0);
+}

@@ -495,15 +495,20 @@ impl Assembler {
                 s.values[t] += s.term.value;
                 if order >= Order::Gradient {
                     let g = &mut gradient[3 * t * NB..3 * (t + 1) * NB];
-                    for k in ts.clone() {
-                        for r in 0..3 {
+                    for (r, gr) in g.chunks_exact_mut(NB).enumerate() {
+                        // In registers over the slots (a store and reload per slot
+                        // would chain them through memory); the same sums in the same
+                        // order as slot by slot.
+                        let mut acc: [Lane; NB] = (&*gr).try_into().expect("NB lanes");
+                        for k in ts.clone() {
                             let d = s.term.gradient[3 * k + r];
-                            for (gj, nj) in g[r * NB..(r + 1) * NB].iter_mut().zip(&basis[k]) {
+                            for (aj, nj) in acc.iter_mut().zip(&basis[k]) {
                                 for i in 0..LANES {
-                                    gj[i] += nj[i] * d;
+                                    aj[i] += nj[i] * d;
                                 }
                             }
                         }
+                        gr.copy_from_slice(&acc);
                     }
                 }
                 if term_order[t] >= Order::Hessian {

@@ -922,6 +922,9 @@ fn single_report(
         "timings",
         serde_json::json!({
             "assembly_s": eq.timings.assembly_s,
+            "hessian_assemblies": eq.timings.hessian_assemblies,
+            "gradient_assemblies": eq.timings.gradient_assemblies,
+            "discarded_hessian_assemblies": eq.timings.discarded_hessian_assemblies,
             "factorization_s": eq.timings.factorization_s,
             "solve_s": eq.timings.solve_s,
             "write_s": solved.write_s,

@@ -400,6 +400,11 @@ impl Vesicle {
         *self.parameters.lock().unwrap_or_else(|e| e.into_inner())
     }
 
+    /// The moduli every assembly reads now.
+    pub fn moduli_values(&self) -> ModuliValues {
+        self.moduli.get()
+    }
+
     /// Y, the solid's 2D Young modulus in force (0 for a pure fluid).
     pub fn young_modulus(&self) -> f64 {
         self.moduli.young()

@@ -259,6 +259,8 @@ pub struct Scratch {
     local_row: Vec<usize>,
     update: Vec<f64>,
     scaled: Vec<f64>,
+    /// The places in the target block of an updater's rows.
+    local: Vec<usize>,
     dense: MemBuffer,
 }
 
@@ -270,6 +272,7 @@ impl Scratch {
                 local_row: vec![0; plan.n],
                 update: Vec::new(),
                 scaled: Vec::new(),
+                local: Vec::new(),
                 dense: MemBuffer::new(dense_ldlt::cholesky_in_place_scratch::<f64>(
                     plan.max_columns,
                     Par::Seq,
@@ -486,16 +489,28 @@ fn receive(
             1.0,
             Par::Seq,
         );
+        // Each row's place in s's block, found once per updater rather than once per
+        // entry; then each column of the update is subtracted through that map, by
+        // plain slices (the same subtractions in the same order as entry by entry).
         let rows = &d_pattern[start..];
+        scr.local.clear();
+        scr.local.extend(rows.iter().map(|&row| {
+            if row < s1 {
+                row - s0
+            } else {
+                scr.local_row[row]
+            }
+        }));
         for (c, &col) in rows[..mid].iter().enumerate() {
-            let col = col - c0;
-            for (r, &row) in rows.iter().enumerate().skip(c) {
-                let local = if row < s1 {
-                    row - s0
-                } else {
-                    scr.local_row[row]
-                };
-                target[(local, col)] -= update[(r, c)];
+            let target_col = target
+                .rb_mut()
+                .col_mut(col - c0)
+                .try_as_col_major_mut()
+                .expect("a supernode's block is column-major")
+                .as_slice_mut();
+            let update_col = &scr.update[c * below + c..(c + 1) * below];
+            for (&local, &u) in scr.local[c..].iter().zip(update_col) {
+                target_col[local] -= u;
             }
         }
     }

@@ -22,12 +22,23 @@
 //! solves ([`KktSystem::step`], [`KktSystem::solve`]) take that token and refuse a
 //! stale one (from before the last factorization). Residuals at other points
 //! ([`KktSystem::evaluate`]) use a second assembly and leave the loaded state intact.
+//!
+//! An assembly of ∇²L is the largest cost of an iteration after the factorization, so
+//! none is repeated: each workspace remembers the state and moduli it holds ∇²L of
+//! ([`AssembledAt`]), and [`KktSystem::assemble`] of that same state (the start of
+//! the next anchored level, which is the last iterate of the one before) is a no-op.
+//! A line-search trial may be assembled with its Hessian
+//! ([`KktSystem::evaluate_with_hessian`]); when it is accepted,
+//! [`KktSystem::adopt_trial`] makes it the assembled state, so a Newton iteration
+//! whose first trial is accepted costs one assembly instead of a Hessian and a
+//! gradient. Both give the same bits as assembling again: the assembly is a
+//! deterministic function of the state and the moduli.
 
 use super::newton::{Iteration, SolveError, Timings};
 use super::stabilization::Stabilization;
 use crate::assembly::Assembly;
 use crate::energy::Order;
-use crate::model::{Energies, State, Targets, Vesicle};
+use crate::model::{Energies, ModuliValues, State, Targets, Vesicle};
 use crate::numerics::linear::{symmetric_product, FactorError, Inertia, SymmetricFactor};
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -101,6 +112,40 @@ pub struct KktStep {
     pub curvature: f64,
 }
 
+/// The state and moduli a workspace holds ∇²L of (module doc). Compared by bits, so a
+/// match means the assembly would repeat exactly.
+#[derive(Clone, Debug)]
+struct AssembledAt {
+    x: Vec<Vector3<f64>>,
+    tension: f64,
+    pressure: f64,
+    moduli: ModuliValues,
+}
+
+impl AssembledAt {
+    fn of(state: &State, moduli: ModuliValues) -> Self {
+        AssembledAt {
+            x: state.x.clone(),
+            tension: state.tension,
+            pressure: state.pressure,
+            moduli,
+        }
+    }
+
+    fn is(&self, state: &State, moduli: &ModuliValues) -> bool {
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        same(self.tension, state.tension)
+            && same(self.pressure, state.pressure)
+            && self.moduli == *moduli
+            && self.x.len() == state.x.len()
+            && self
+                .x
+                .iter()
+                .zip(&state.x)
+                .all(|(a, b)| (0..3).all(|k| same(a[k], b[k])))
+    }
+}
+
 /// The KKT system of one vesicle: factorization, assemblies and buffers, reused
 /// across states and solves (nothing is allocated per Newton iteration but the step).
 pub struct KktSystem<'a> {
@@ -110,6 +155,10 @@ pub struct KktSystem<'a> {
     ws: Assembly,
     /// Assemblies at other points (residuals, line-search trials).
     trial: Assembly,
+    /// What `ws` holds ∇²L of, if it holds one of a state.
+    ws_at: Option<AssembledAt>,
+    /// What `trial` holds ∇²L of, if a trial was assembled with its Hessian.
+    trial_at: Option<AssembledAt>,
     /// Value positions of each vertex's diagonal block, (r, c) for r ≤ c.
     diagonal_blocks: Vec<[usize; 6]>,
     /// Vertices that carry no solid element (stabilized).
@@ -123,6 +172,8 @@ pub struct KktSystem<'a> {
     /// [y, Z] of the last factorization.
     solution: Vec<f64>,
     coefficients: Vec<f64>,
+    /// The Lagrangian coefficients of a trial assembled with its Hessian.
+    trial_coefficients: Vec<f64>,
     zeros: Vec<f64>,
     generation: u64,
 }
@@ -144,6 +195,8 @@ impl<'a> KktSystem<'a> {
             factor,
             ws: vesicle.workspace(),
             trial: vesicle.workspace(),
+            ws_at: None,
+            trial_at: None,
             diagonal_blocks,
             fluid_vertex: vesicle.fluid_vertices(),
             hessian: vec![0.0; pattern.nnz()],
@@ -151,6 +204,7 @@ impl<'a> KktSystem<'a> {
             rhs: vec![0.0; 9 * nv],
             solution: vec![0.0; 9 * nv],
             coefficients: vec![0.0; nt],
+            trial_coefficients: vec![0.0; nt],
             zeros: vec![0.0; nt],
             generation: 0,
         })
@@ -183,6 +237,7 @@ impl<'a> KktSystem<'a> {
 
     /// Multipliers minimizing ‖∇E + γ∇A_f − P∇V‖ at x (a consistent start).
     pub fn least_squares_multipliers(&mut self, x: &[Vector3<f64>]) -> (f64, f64) {
+        self.ws_at = None;
         self.vesicle
             .assemble(x, &self.zeros, Order::Gradient, &mut self.ws);
         let i = self.vesicle.index;
@@ -207,13 +262,63 @@ impl<'a> KktSystem<'a> {
     /// Assembles the energies, gradients and ∇²L at `state`; false when they are not
     /// finite (a degenerate surface).
     pub fn assemble(&mut self, state: &State, timings: &mut Timings) -> bool {
-        let t = Instant::now();
-        self.vesicle
-            .lagrangian_coefficients(state.tension, state.pressure, &mut self.coefficients);
-        self.vesicle
-            .assemble(&state.x, &self.coefficients, Order::Hessian, &mut self.ws);
-        timings.assembly_s += t.elapsed().as_secs_f64();
+        let moduli = self.vesicle.moduli_values();
+        if !self.ws_at.as_ref().is_some_and(|a| a.is(state, &moduli)) {
+            let t = Instant::now();
+            self.vesicle.lagrangian_coefficients(
+                state.tension,
+                state.pressure,
+                &mut self.coefficients,
+            );
+            self.vesicle
+                .assemble(&state.x, &self.coefficients, Order::Hessian, &mut self.ws);
+            timings.assembly_s += t.elapsed().as_secs_f64();
+            timings.hessian_assemblies += 1;
+            self.ws_at = Some(AssembledAt::of(state, moduli));
+        }
         self.ws.values.iter().all(|v| v.is_finite())
+    }
+
+    /// As [`Self::evaluate`] (without a force), with ∇²L at the trial assembled too,
+    /// so that an accepted trial needs no assembly of its own ([`Self::adopt_trial`]).
+    pub fn evaluate_with_hessian(
+        &mut self,
+        state: &State,
+        targets: &Targets,
+        stab: &Stabilization,
+        timings: &mut Timings,
+    ) -> Option<(Iteration, Merit)> {
+        let t = Instant::now();
+        let moduli = self.vesicle.moduli_values();
+        self.vesicle.lagrangian_coefficients(
+            state.tension,
+            state.pressure,
+            &mut self.trial_coefficients,
+        );
+        self.vesicle.assemble(
+            &state.x,
+            &self.trial_coefficients,
+            Order::Hessian,
+            &mut self.trial,
+        );
+        timings.assembly_s += t.elapsed().as_secs_f64();
+        timings.hessian_assemblies += 1;
+        self.trial_at = Some(AssembledAt::of(state, moduli));
+        if !self.trial.values.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        Some(self.residual(true, state, targets, stab, None))
+    }
+
+    /// Makes the last trial of [`Self::evaluate_with_hessian`] the assembled state:
+    /// the next [`Self::assemble`] of it is a no-op. The loaded state's K, residual
+    /// and factorization are not touched (the next [`Self::load`] replaces them).
+    /// Does nothing when the last trial was assembled without its Hessian.
+    pub fn adopt_trial(&mut self) {
+        if let Some(at) = self.trial_at.take() {
+            std::mem::swap(&mut self.ws, &mut self.trial);
+            self.ws_at = Some(at);
+        }
     }
 
     /// d̄, the mean |diagonal| of the assembled ∇²L: the unit of θ and δ.
@@ -262,9 +367,11 @@ impl<'a> KktSystem<'a> {
         timings: &mut Timings,
     ) -> Option<(Iteration, Merit)> {
         let t = Instant::now();
+        self.trial_at = None;
         self.vesicle
             .assemble(&state.x, &self.zeros, Order::Gradient, &mut self.trial);
         timings.assembly_s += t.elapsed().as_secs_f64();
+        timings.gradient_assemblies += 1;
         if !self.trial.values.iter().all(|v| v.is_finite()) {
             return None;
         }
@@ -499,6 +606,7 @@ impl<'a> KktSystem<'a> {
         goal: f64,
     ) -> bool {
         let i = self.vesicle.index;
+        self.trial_at = None;
         for _ in 0..8 {
             self.vesicle
                 .assemble(x, &self.zeros, Order::Gradient, &mut self.trial);

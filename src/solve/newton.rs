@@ -210,6 +210,14 @@ pub struct Iteration {
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct Timings {
     pub assembly_s: f64,
+    /// Assemblies of ∇²L (with gradients): one per Newton iterate when none repeats.
+    pub hessian_assemblies: usize,
+    /// Of those, line-search trials assembled with ∇²L and then rejected (module
+    /// doc of [`super::kkt`]): the assemblies spent for nothing.
+    pub discarded_hessian_assemblies: usize,
+    /// Assemblies of values and gradients only at trial states
+    /// ([`super::KktSystem::evaluate`]: line searches and escapes).
+    pub gradient_assemblies: usize,
     pub factorization_s: f64,
     /// Numeric factorizations of the stabilized Hessian.
     pub factorizations: usize,
@@ -611,6 +619,10 @@ impl<'a> NewtonSolver<'a> {
         let mut escapes = 0;
         // (hessian_negative, reduced_negative) of the last unshifted factorization.
         let mut last_counts: Option<(usize, usize)> = None;
+        // The first trial is assembled with its Hessian while first trials are being
+        // accepted (then it is the next iterate's assembly); after a rejection it is
+        // not, as a backtracking search would pay for a Hessian it throws away.
+        let mut hessian_at_trial = true;
         for iteration in 0..=self.settings.max_iterations {
             if !self.kkt.assemble(&state, timings) {
                 return Err(SolveError::DegenerateStart);
@@ -780,7 +792,8 @@ impl<'a> NewtonSolver<'a> {
             // Actual over predicted decrease of φ at the first trial (a quadratic
             // model with its minimum at the full step).
             let mut first_ratio = None;
-            for _ in 0..30 {
+            let mut first_accepted = false;
+            for trial_index in 0..30 {
                 let trial = State {
                     x: state
                         .x
@@ -791,10 +804,15 @@ impl<'a> NewtonSolver<'a> {
                     tension: state.tension + alpha * step.dtension,
                     pressure: state.pressure + alpha * step.dpressure,
                 };
-                if let Some((_, m)) = self
-                    .kkt
-                    .evaluate(&trial, &targets, &stab_now, None, timings)
-                {
+                let with_hessian = hessian_at_trial && trial_index == 0;
+                let evaluated = if with_hessian {
+                    self.kkt
+                        .evaluate_with_hessian(&trial, &targets, &stab_now, timings)
+                } else {
+                    self.kkt
+                        .evaluate(&trial, &targets, &stab_now, None, timings)
+                };
+                if let Some((_, m)) = evaluated {
                     any_finite = true;
                     if first_ratio.is_none() {
                         let predicted = -alpha * slope * (1.0 - 0.5 * alpha);
@@ -813,12 +831,20 @@ impl<'a> NewtonSolver<'a> {
                         || record.residual < self.settings.escape_residual)
                         && m.residual(merit.scale) <= (1.0 - 2e-4 * alpha) * residual0;
                     if energy_ok || residual_ok {
+                        if with_hessian {
+                            self.kkt.adopt_trial();
+                        }
+                        first_accepted = trial_index == 0;
                         accepted = Some(trial);
                         break;
                     }
                 }
+                if with_hessian {
+                    timings.discarded_hessian_assemblies += 1;
+                }
                 alpha *= 0.5;
             }
+            hessian_at_trial = first_accepted;
             let Some(next) = accepted else {
                 history.push(record);
                 // No unshifted Newton step lowers the merit of a state in the band:
