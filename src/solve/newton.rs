@@ -88,7 +88,10 @@
 //! |A_f − A_f0|/A_f0, |V − V0|/V0) below `tolerance`, or — the round-off floor of
 //! stiff membranes, whose forces Y(g − G)/2 cancel to a relative residual no step can
 //! lower — within [`FLOOR_BAND`] of it with the last three full steps no longer
-//! halving it, or no unshifted step lowering the merit at all. A solve that gets
+//! halving it, or no unshifted step lowering the merit at all. In that band the line
+//! search tries [`BAND_TRIALS`] lengths only (the full step down to 1/8 of it): a step
+//! the merit rejects there is rejected by round-off, not by its direction, and every
+//! further halving costs an assembly. A solve that gets
 //! neither returns a [`Failure`] (typed reason and whole history), never the last
 //! iterate. The `n_neg` of a returned equilibrium is the physical count of
 //! [`crate::stability`] (normal displacements of the fluid, rigid motions deflated);
@@ -121,6 +124,10 @@ pub enum Mode {
 /// How far above the tolerance a residual may stagnate and still count as converged
 /// (the round-off floor, module doc).
 pub const FLOOR_BAND: f64 = 10.0;
+
+/// Step lengths tried by the line search of an unshifted step from a state in the
+/// round-off band (module doc); 30 elsewhere.
+pub const BAND_TRIALS: usize = 4;
 
 /// Tunables of the Newton iteration.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -793,7 +800,12 @@ impl<'a> NewtonSolver<'a> {
             // model with its minimum at the full step).
             let mut first_ratio = None;
             let mut first_accepted = false;
-            for trial_index in 0..30 {
+            let trials = if shift == 0.0 && record.residual < band {
+                BAND_TRIALS
+            } else {
+                30
+            };
+            for trial_index in 0..trials {
                 let trial = State {
                     x: state
                         .x
