@@ -18,7 +18,9 @@
 //! and the lists run in parallel, each one's supernodes in ascending order. Then the
 //! top supernodes, in ascending order, each with its columns cut into [`LISTS`]
 //! fixed chunks that receive their part of every update in parallel (the update
-//! products are split by columns, so no flop is repeated). On a net's
+//! products are split by columns, so no flop is repeated); its dense diagonal block
+//! is then factored on one thread, and the solve for its rows below is split into
+//! [`LISTS`] fixed chunks of rows that run in parallel. On a net's
 //! nested-dissection order the top is the first separators, which receive most of
 //! the flops of a left-looking factorization.
 //!
@@ -29,7 +31,7 @@
 //!
 //! # Reproducibility
 //! Every dense kernel here runs sequentially, and the lists, the top set, the column
-//! chunks and the order of every update are fixed by the symbolic analysis alone:
+//! and row chunks and the order of every update are fixed by the symbolic analysis alone:
 //! only which thread runs a list or a chunk depends on the pool. So the bits of L do
 //! not depend on the thread count (tests/linear.rs compares every pivot and a
 //! solve, one thread against two).
@@ -343,7 +345,7 @@ pub fn factor(
                 let mut block = gather(plan, s, values, shared);
                 let updaters = plan.updaters_of(s);
                 receive(symbolic, plan, s, updaters, shared, block.rb_mut(), 0, scr);
-                factor_diagonal(plan, s, block, scr, Par::Seq)
+                factor_diagonal(plan, s, block, scr, 1)
             })
         })
         .collect();
@@ -383,7 +385,7 @@ pub fn factor(
             });
         // SAFETY: the chunks above are done; s is this thread's alone.
         let block = gather_again(plan, s, shared);
-        factor_diagonal(plan, s, block, &mut scratch[0], Par::Seq)?;
+        factor_diagonal(plan, s, block, &mut scratch[0], LISTS)?;
     }
     Ok(())
 }
@@ -518,20 +520,23 @@ fn receive(
 
 /// Factors the updated block of supernode s: `L_ss D_s L_ssᵀ` of its diagonal
 /// block, then `L_Rs = B̃_Rs L_ss⁻ᵀ D_s⁻¹`, in faer's storage (D on the diagonal).
+/// The rows below are solved in `parts` fixed chunks of rows, in parallel when
+/// `parts` > 1: each row's solve is independent of the others, and the chunks
+/// depend on the analysis alone, so the bits do not depend on the thread count.
 fn factor_diagonal(
     plan: &Plan,
     s: usize,
     block: MatMut<'_, f64>,
     scr: &mut Scratch,
-    par: Par,
+    parts: usize,
 ) -> Result<(), usize> {
     let s0 = plan.begin[s];
     let s_cols = plan.begin[s + 1] - s0;
-    let (mut top, mut bottom) = block.split_at_row_mut(s_cols);
+    let (mut top, bottom) = block.split_at_row_mut(s_cols);
     dense_ldlt::cholesky_in_place(
         top.rb_mut(),
         LdltRegularization::default(),
-        par,
+        Par::Seq,
         MemStack::new(&mut scr.dense),
         Default::default(),
     )
@@ -543,12 +548,28 @@ fn factor_diagonal(
             top[(r, c)] = 0.0;
         }
     }
-    solve_unit_lower_triangular_in_place(top.rb(), bottom.rb_mut().transpose_mut(), par);
-    for c in 0..s_cols {
-        let inverse_pivot = top[(c, c)].recip();
-        for r in 0..bottom.nrows() {
-            bottom[(r, c)] *= inverse_pivot;
+    let mut chunks = Vec::with_capacity(parts);
+    let mut rest = bottom;
+    for k in 0..parts {
+        let height = rest.nrows() / (parts - k);
+        let (chunk, tail) = rest.split_at_row_mut(height);
+        chunks.push(chunk);
+        rest = tail;
+    }
+    let top = top.rb();
+    let solve = |mut rows: MatMut<'_, f64>| {
+        solve_unit_lower_triangular_in_place(top, rows.rb_mut().transpose_mut(), Par::Seq);
+        for c in 0..s_cols {
+            let inverse_pivot = top[(c, c)].recip();
+            for r in 0..rows.nrows() {
+                rows[(r, c)] *= inverse_pivot;
+            }
         }
+    };
+    if parts == 1 {
+        chunks.into_iter().for_each(solve);
+    } else {
+        chunks.into_par_iter().for_each(solve);
     }
     Ok(())
 }
