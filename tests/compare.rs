@@ -3,7 +3,9 @@
 
 mod common;
 
-use common::cli::{arg, fails_with, json, number, scratch, stdout, vesicle, write_icosphere};
+use common::cli::{
+    arg, fails_with, json, number, remove_run, scratch, stdout, vesicle, write_icosphere,
+};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use vesicle::io::run_file::{RunFile, RunWriter};
@@ -54,11 +56,6 @@ fn columns(path: &Path) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let run = RunFile::open(path).unwrap();
     let column = |name: &str| run.branch_column(name).unwrap();
     (column("vbar"), column("energy"), column("pressure"))
-}
-
-fn remove(path: &Path) {
-    let _ = std::fs::remove_file(path);
-    let _ = std::fs::remove_file(path.with_extension("xdmf"));
 }
 
 /// The bracketing state `side` (0: lower v̄) of a crossing on branch `branch`.
@@ -167,7 +164,7 @@ fn prolate_and_oblate_energies_cross_between_their_bracketing_states() {
     assert_eq!(last["crossings"][0]["vbar"], x["vbar"]);
 
     for path in [&prolate, &oblate, &open_run, &mesh] {
-        remove(path);
+        remove_run(path);
     }
 }
 
@@ -217,6 +214,6 @@ fn compare_refuses_different_vesicles_and_bad_files() {
     assert!(summary["overlap"].is_null() && summary["closest"].is_null());
     assert_eq!(summary["crossings"].as_array().unwrap().len(), 0);
     for path in [&fluid, &curved, &composite, &higher, &mesh] {
-        remove(path);
+        remove_run(path);
     }
 }

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::cli::{arg, fails_with, json, scratch, stderr};
+use common::cli::{arg, fails_with, json, remove_run, scratch, stderr};
 use std::f64::consts::PI;
 use vesicle::mesh::composite::{composite_net, CompositeNetSpec};
 use vesicle::mesh::io::parse_mesh;
@@ -533,7 +533,8 @@ fn a_solve_on_a_net_restarts_from_its_run_file_exactly() {
         ],
         &["mesh"],
     );
-    for p in [net_path, run, other] {
+    remove_run(&run);
+    for p in [net_path, other] {
         let _ = std::fs::remove_file(p);
     }
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{arg, fails_with, json, level2_mesh, number, scratch};
+use common::cli::{arg, fails_with, json, level2_mesh, number, remove_run, scratch, switch_branch};
 use vesicle::io::run_file::RunFile;
 
 #[test]
@@ -94,8 +94,7 @@ fn prolate_trace_from_097_to_085_agrees_with_direct_solves() {
         worst = worst.max(relative);
     }
     assert!(worst < 5e-6, "traced vs direct energies: {worst:e}");
-    let _ = std::fs::remove_file(&run);
-    let _ = std::fs::remove_file(run.with_extension("xdmf"));
+    remove_run(&run);
 }
 
 #[test]
@@ -217,20 +216,7 @@ fn oblate_branch_point_is_located_stored_and_switched() {
     drop(file);
 
     let branch = scratch("trace-oblate-switched.h5");
-    let switched = json(&[
-        "trace",
-        "--from",
-        arg(&run),
-        "--branch-point",
-        "0",
-        "--steps",
-        "6",
-        "--ds",
-        "0.02",
-        "--out",
-        arg(&branch),
-        "--json",
-    ]);
+    let switched = switch_branch(&[], (&run, &branch), ("6", "0.02"), &[]);
     assert_eq!(
         number(&switched, "accepted_steps") as usize,
         6,
@@ -264,8 +250,7 @@ fn oblate_branch_point_is_located_stored_and_switched() {
     assert!(departure > 1e-3, "the new branch moved {departure}");
     assert!(first.scalars.residual < 1e-9);
     for f in [&run, &branch] {
-        let _ = std::fs::remove_file(f);
-        let _ = std::fs::remove_file(f.with_extension("xdmf"));
+        remove_run(f);
     }
 }
 
@@ -343,6 +328,5 @@ fn trace_resumes_from_its_last_state() {
         ],
         &["resume"],
     );
-    let _ = std::fs::remove_file(&run);
-    let _ = std::fs::remove_file(run.with_extension("xdmf"));
+    remove_run(&run);
 }

@@ -1,12 +1,16 @@
 //! `vesicle trace --parameter`: continuation in a material parameter at fixed v̄. The
 //! problem's G_λ against a finite difference of its residual; traces in ln t̄ of a
-//! composite and in c̄0 of a fluid through the command line and their run files; and
-//! the refusals of bad input.
+//! composite (cut short and resumed) and in c̄0 of a fluid (and off its branch point)
+//! through the command line and their run files; and the refusals of bad input.
 
 mod common;
 
-use common::cli::{arg, fails_with, json, json_with, level2_mesh, number, scratch};
-use vesicle::io::run_file::RunFile;
+use common::cli::{
+    arg, fails_with, json, json_with, level2_mesh, number, remove_run, scratch, switch_branch,
+};
+use nalgebra::{Matrix3, Vector3};
+use std::path::Path;
+use vesicle::io::run_file::{xdmf_path, RunFile};
 use vesicle::model::{Parameter, Parameters, Vesicle};
 use vesicle::numerics::continuation::ContinuationProblem;
 use vesicle::solve::newton::{Anchor, NewtonSettings, NewtonSolver};
@@ -89,19 +93,12 @@ fn parameter_derivative_matches_a_finite_difference_of_the_residual() {
     }
 }
 
-/// The composite Φ = 0.15 at v̄ = 0.95 traced down one decade in t̄, in ln t̄, on the
-/// level-2 net: the trace reaches 1e-2 from 1e-1, holds v̄, writes t̄ as a column
-/// (logarithmic recorded), and the corrector stays within the measured iterations per
-/// step. (Below t̄ ≈ 3e-3 the steps shrink to ds ~ 1e-2: 1e-2 → 1e-3 takes 135 steps
-/// on this net, validation/THIN.md, too long for a test.)
-#[test]
-fn composite_traced_down_a_decade_in_log_tbar() {
-    let mesh = level2_mesh("param-tbar-ico2.off");
-    let run = scratch("param-tbar.h5");
-    let summary = json(&[
+/// The ln t̄ trace of the composite below, from its start at t̄ = 1e-1 to `end`.
+fn tbar_trace_args<'a>(mesh: &'a Path, run: &'a Path, end: &'a str) -> Vec<&'a str> {
+    vec![
         "trace",
         "--mesh",
-        arg(&mesh),
+        arg(mesh),
         "--solid-fraction",
         "0.15",
         "--tbar",
@@ -112,16 +109,29 @@ fn composite_traced_down_a_decade_in_log_tbar() {
         "tbar",
         "--log",
         "--end",
-        "1e-2",
+        end,
         "--fixed-anchor",
         "--ds",
         "0.5",
         "--ds-max",
         "1",
         "--out",
-        arg(&run),
+        arg(run),
         "--json",
-    ]);
+    ]
+}
+
+/// The composite Φ = 0.15 at v̄ = 0.95 traced down one decade in t̄, in ln t̄, on the
+/// level-2 net: the trace reaches 1e-2 from 1e-1, holds v̄, writes t̄ as a column
+/// (logarithmic recorded), and the corrector stays within the measured iterations per
+/// step. (Below t̄ ≈ 3e-3 the steps shrink to ds ~ 1e-2: 1e-2 → 1e-3 takes 135 steps
+/// on this net, validation/THIN.md, too long for a test.) The same trace stopped at
+/// t̄ = 3e-2 and resumed to 1e-2 ends in the same state.
+#[test]
+fn composite_traced_down_a_decade_in_log_tbar_and_resumed() {
+    let mesh = level2_mesh("param-tbar-ico2.off");
+    let run = scratch("param-tbar.h5");
+    let summary = json(&tbar_trace_args(&mesh, &run, "1e-2"));
     eprintln!("{summary}");
     assert_eq!(summary["parameter"], "tbar");
     assert_eq!(summary["logarithmic"], true);
@@ -180,8 +190,73 @@ fn composite_traced_down_a_decade_in_log_tbar() {
         tbar[last],
         "{restart}"
     );
-    let _ = std::fs::remove_file(&run);
-    let _ = std::fs::remove_file(run.with_extension("xdmf"));
+
+    // Cut short: the trace to t̄ = 3e-2 stops at the first state beyond it.
+    let cut = scratch("param-tbar-cut.h5");
+    let part = json(&tbar_trace_args(&mesh, &cut, "3e-2"));
+    let k = number(&part, "states") as usize - 1;
+    assert!(k >= 2 && k + 2 <= last, "{part}");
+    assert_eq!(number(&part, "parameter_last"), tbar[k], "{part}");
+    // Resumed with the step length the uninterrupted trace had there (its arclength
+    // column), it takes the same steps: a resume restarts at --ds.
+    let file = RunFile::open(&run).unwrap();
+    let arclength = file.branch_column("arclength").unwrap();
+    let energy = file.branch_column("energy").unwrap();
+    drop(file);
+    let ds = format!("{}", arclength[k + 1] - arclength[k]);
+    let resumed = json(&[
+        "trace",
+        "--resume",
+        "--parameter",
+        "tbar",
+        "--log",
+        "--end",
+        "1e-2",
+        "--fixed-anchor",
+        "--ds",
+        &ds,
+        "--ds-max",
+        "1",
+        "--out",
+        arg(&cut),
+        "--json",
+    ]);
+    eprintln!("{resumed}");
+    assert_eq!(resumed["resumed"], true, "{resumed}");
+    assert_eq!(number(&resumed, "parameter_first"), tbar[k], "{resumed}");
+    let file = RunFile::open(&cut).unwrap();
+    assert!(file.is_complete());
+    assert_eq!(file.continued().unwrap(), (Parameter::Tbar, true));
+    // One table on: every state once, t̄ and the arclength monotone across the resume.
+    let tbar_resumed = file.branch_column("tbar").unwrap();
+    let arclength_resumed = file.branch_column("arclength").unwrap();
+    assert_eq!(tbar_resumed.len(), file.n_states());
+    assert_eq!(tbar_resumed.len(), tbar.len(), "{tbar_resumed:?}");
+    assert!(
+        tbar_resumed.windows(2).all(|w| w[1] < w[0]),
+        "{tbar_resumed:?}"
+    );
+    assert!(arclength_resumed.windows(2).all(|w| w[1] > w[0]));
+    // The same states as the uninterrupted trace's, to rounding: measured at most
+    // 1.8e-15 (t̄) and 2.0e-15 (Ē) relative (the resumed steps' states; the states
+    // before the cut are bitwise the same), by a temporary print of the worst of
+    // these differences under `cargo test --release --test trace_parameter`.
+    let energy_resumed = file.branch_column("energy").unwrap();
+    let worst = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| ((x - y) / y).abs())
+            .fold(0.0, f64::max)
+    };
+    let (tbar_error, energy_error) = (worst(&tbar_resumed, &tbar), worst(&energy_resumed, &energy));
+    eprintln!("resumed vs uninterrupted: t̄ {tbar_error:.1e}, Ē {energy_error:.1e}");
+    assert!(
+        tbar_error < 2e-14 && energy_error < 2e-14,
+        "{tbar_error:e} {energy_error:e}"
+    );
+    drop(file);
+    remove_run(&run);
+    remove_run(&cut);
 }
 
 /// The most corrector iterations of one step of the t̄ trace above, with one to spare
@@ -191,9 +266,10 @@ const MAX_TBAR_ITERATIONS: u64 = 5;
 /// A fluid prolate at v̄ = 0.9 traced in c̄0 from 0 to 1.5: c̄0 is a column, v̄ is
 /// held, the energy grows with c̄0 > 0 (the outward normal: a convex shape prefers
 /// c0 < 0), and the prolate loses its stability at a branch point located in c̄0
-/// (n_neg 0 → 2), whose row records c̄0 and its error.
+/// (n_neg 0 → 2), whose row records c̄0 and its error. `--branch-point` leaves it in
+/// c̄0 onto the branch of shapes with an elliptic cross-section.
 #[test]
-fn fluid_prolate_traced_in_spontaneous_curvature_to_a_branch_point() {
+fn fluid_prolate_traced_in_spontaneous_curvature_to_a_branch_point_and_switched() {
     let mesh = level2_mesh("param-c0-ico2.off");
     let run = scratch("param-c0.h5");
     // One thread, and a measured fragility: the branch point is a degenerate pair
@@ -259,8 +335,66 @@ fn fluid_prolate_traced_in_spontaneous_curvature_to_a_branch_point() {
     // Its energy is measured at its own c̄0, between its neighbours'.
     let k = record.scalars.state_before;
     assert!(energy[k] < record.scalars.energy && record.scalars.energy < energy[k + 1]);
-    let _ = std::fs::remove_file(&run);
-    let _ = std::fs::remove_file(run.with_extension("xdmf"));
+    // The prolate is axisymmetric along the whole trace (measured ≤ 4.7e-14).
+    for k in 0..file.n_states() {
+        let a = transverse_asymmetry(&file.state(k).unwrap().state.x);
+        assert!(a < 5e-13, "state {k}: {a:e}");
+    }
+    drop(file);
+
+    // Leaving the branch point in c̄0: the new run starts at the point's c̄0 (its
+    // recipe holds it), and its shapes lose the axisymmetry.
+    let branch = scratch("param-c0-switched.h5");
+    let switched = switch_branch(
+        &[("RAYON_NUM_THREADS", "1")],
+        (&run, &branch),
+        ("6", "0.02"),
+        &["--parameter", "spontaneous-curvature"],
+    );
+    eprintln!("{switched}");
+    assert_eq!(number(&switched, "accepted_steps"), 6.0, "{switched}");
+    let file = RunFile::open(&branch).unwrap();
+    assert_eq!(
+        file.continued().unwrap(),
+        (Parameter::SpontaneousCurvature, false)
+    );
+    assert_eq!(file.parameters().spontaneous_curvature, value);
+    let c0 = file.branch_column("spontaneous_curvature").unwrap();
+    // Measured: the first state at c̄0 = 1.13926064, 8.7e-3 below the point (the
+    // offset of the stabilized problem's singular point, as in v̄: tests/trace.rs),
+    // and the new branch bends back to lower c̄0 (1.13734691 after 6 steps). Leaving
+    // from λ = v̄ = 0.9 would start 0.25 away.
+    assert!((c0[0] - value).abs() < 3e-2, "{c0:?}");
+    assert!(c0.windows(2).all(|w| w[1] < w[0]), "{c0:?}");
+    // Measured: 3.80e-3 at the first state, growing to 1.02e-2 after 6 steps.
+    let asymmetry: Vec<f64> = (0..file.n_states())
+        .map(|k| transverse_asymmetry(&file.state(k).unwrap().state.x))
+        .collect();
+    eprintln!("transverse asymmetry along the new branch: {asymmetry:?}");
+    assert!(asymmetry[0] > 1e-3, "{asymmetry:?}");
+    assert!(asymmetry.windows(2).all(|w| w[1] > w[0]), "{asymmetry:?}");
+    for r in file.branch_column("residual").unwrap() {
+        assert!(r < 1e-9, "converged states: {r}");
+    }
+    drop(file);
+    remove_run(&run);
+    remove_run(&branch);
+}
+
+/// (g₂ − g₁)/g₃ of the control net's gyration tensor (eigenvalues g₁ ≤ g₂ ≤ g₃): 0
+/// for a shape symmetric about its long axis (to rounding on the icosphere, whose
+/// second moments are isotropic), the ellipticity of its cross-section otherwise.
+fn transverse_asymmetry(x: &[Vector3<f64>]) -> f64 {
+    let n = x.len() as f64;
+    let centre = x.iter().sum::<Vector3<f64>>() / n;
+    let gyration = x
+        .iter()
+        .map(|p| (p - centre) * (p - centre).transpose())
+        .sum::<Matrix3<f64>>()
+        / n;
+    let mut g: Vec<f64> = gyration.symmetric_eigenvalues().iter().copied().collect();
+    g.sort_by(f64::total_cmp);
+    (g[1] - g[0]) / g[2]
 }
 
 #[test]
@@ -340,4 +474,54 @@ fn parameter_trace_refuses_bad_input() {
         &["parameter", "pure fluid"],
     );
     assert!(!run.exists(), "nothing is written on bad input");
+
+    // A trace in ln t̄ is resumed, or left at a point, only in ln t̄: the others are
+    // refused naming the /branch attribute, and the run file is left as it was.
+    let traced = scratch("param-bad-traced.h5");
+    let mut one_step = with(&["--tbar", "1e-1", "--parameter", "tbar", "--log"]);
+    one_step.extend(["--steps", "1", "--fixed-anchor", "--json"]);
+    *one_step.iter_mut().find(|a| **a == arg(&run)).unwrap() = arg(&traced);
+    json(&one_step);
+    let files = || {
+        [traced.clone(), xdmf_path(&traced)]
+            .map(|f| std::fs::read(f).expect("the run and its sidecar"))
+    };
+    let before = files();
+    let resume = |extra: &[&str], needles: &[&str]| {
+        let mut a = vec!["trace", "--resume", "--out", arg(&traced)];
+        a.extend_from_slice(extra);
+        fails_with(&a, needles);
+    };
+    let parameter = "parameter (/branch continuation_parameter)";
+    let log = "log (/branch continuation_logarithmic)";
+    resume(
+        &["--vbar-end", "0.9"],
+        &[parameter, "tbar", "--parameter vbar"],
+    );
+    resume(
+        &["--parameter", "beta", "--log", "--end", "1"],
+        &[parameter, "tbar", "--parameter beta"],
+    );
+    resume(
+        &["--parameter", "tbar", "--end", "1e-2"],
+        &[log, "ln tbar", "no --log"],
+    );
+    let other = scratch("param-bad-switched.h5");
+    fails_with(
+        &[
+            "trace",
+            "--from",
+            arg(&traced),
+            "--branch-point",
+            "0",
+            "--steps",
+            "1",
+            "--out",
+            arg(&other),
+        ],
+        &[parameter, "tbar", "--parameter vbar"],
+    );
+    assert!(before == files(), "the run file is untouched");
+    assert!(!other.exists(), "nothing is written on bad input");
+    remove_run(&traced);
 }

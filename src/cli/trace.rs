@@ -19,9 +19,12 @@
 //!   parameter's range before anything runs); `--vbar-end V` is `--parameter vbar
 //!   --end V`. Each state's value is a branch column of the parameter's name, the
 //!   table's attributes say which and whether logarithmic, each special point records
-//!   its value. `--resume` and `--branch-point` are refused in another parameter than
-//!   v̄ (resuming needs the direction from the parameter's column, leaving a branch
-//!   point needs its λ restored: neither is written yet).
+//!   its value.
+//! - **The run's own parameter**: a resume and a branch switch continue a run's trace,
+//!   so they are in its parameter and scale: `--parameter` and `--log` must be those of
+//!   the run's `/branch` attributes `continuation_parameter` and
+//!   `continuation_logarithmic` (v̄, linear, for a run without them), or the command
+//!   is refused naming the attribute, before anything is written.
 //!
 //! - **Branch switching**: `--from RUN.h5 --branch-point K [--direction +|-]
 //!   [--mode I]` leaves the run's special point K (a branch point, as listed by the
@@ -29,14 +32,21 @@
 //!   number I (0: the eigenvalue nearest zero; an O(2) pair split by the mesh has two,
 //!   located as two nearby points or one point with two vectors), on the side
 //!   `--direction` of it, with a first step `--ds`, with the stabilization it was
-//!   located with. The new branch is written to `--out` (a new run).
+//!   located with. Its λ is the point's value of the traced parameter (v̄, or the
+//!   parameter's column of `/special_points`, its logarithm in a trace in ln p:
+//!   [`SpecialPointRecord::point`]), the vesicle's parameter is set to that value, and
+//!   the point's v̄ is held. The new branch is written to `--out` (a new run, whose
+//!   recipe holds the point's value).
 //! - **Resume**: `--resume` with an existing `--out` continues that trace from its
-//!   last state (exactly: its stored stabilization; v̄'s direction of travel from the
-//!   last two states, else `--vbar-end`), appending states and points. The step
-//!   length restarts at `--ds`, so the states after the resume differ from an
-//!   uninterrupted trace's by the corrector tolerance (they lie on the same branch).
-//!   A point located after the last stored state is dropped on reopening and found
-//!   again.
+//!   last state (exactly: its stored stabilization, and in a material parameter the
+//!   state's value of it), with λ's direction of travel from the parameter's column
+//!   (its last two states, else towards the end), appending states and points to the
+//!   same tables (the parameter's and `arclength` columns go on). The step length
+//!   restarts at `--ds`, so the states after the resume differ from an uninterrupted
+//!   trace's by the corrector tolerance (they lie on the same branch); with `--ds` the
+//!   step length in force at the last state they can be its very steps (the ln t̄
+//!   trace of tests/trace_parameter.rs: the same states to 2e-15). A point located
+//!   after the last stored state is dropped on reopening and found again.
 //!
 //! Every accepted state, the start included, is appended to `--out` and flushed, with
 //! its physical n_neg ([`vesicle::stability`]); the points located between two states
@@ -51,10 +61,11 @@ use super::solve::{
 use super::{check_not_an_input, shown, CommandError, Report};
 use clap::{ArgMatches, Args};
 use std::io::Write as _;
+use std::path::Path;
 use vesicle::error::{check_open_range, Error};
 use vesicle::io::run_file::{
-    command_line, Array, RunFile, RunWriter, Scalar, SpecialPointKind, SpecialPointRecord,
-    StateRecord, StateScalars, TraceSegment,
+    command_line, Array, RunFile, RunFileError, RunWriter, Scalar, SpecialPointKind,
+    SpecialPointRecord, StateRecord, StateScalars, TraceSegment,
 };
 use vesicle::io::Scene;
 use vesicle::model::Targets;
@@ -166,7 +177,7 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     let dir = out
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(std::path::Path::new("."));
+        .unwrap_or(Path::new("."));
     if !dir.is_dir() {
         return Err(refused("out", shown(out), "a file in an existing directory").into());
     }
@@ -234,13 +245,15 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     if args.log && !parameter.may_be_logarithmic() {
         Continued::new(parameter, true, f64::NAN).map_err(Error::from)?;
     }
-    if parameter != Parameter::Vbar && (resuming || args.branch_point.is_some()) {
-        return Err(refused(
-            "parameter",
-            parameter,
-            "vbar with --resume or --branch-point (a trace in another parameter is started from a state)",
-        )
-        .into());
+    // A resume goes on with the run's trace, a branch switch leaves the run's point:
+    // both in the parameter (and scale) the run was traced in.
+    let traced_run = match (&start, args.branch_point) {
+        _ if resuming => Some(out.as_path()),
+        (Some(Start::Run { path, .. }), Some(_)) if path.exists() => Some(path.as_path()),
+        _ => None,
+    };
+    if let Some(run) = traced_run {
+        check_continued(run, parameter, args.log)?;
     }
     let end = match (parameter, args.vbar_end.or(args.end)) {
         (Parameter::Vbar, Some(v)) => Some(check_reduced_volume("vbar_end", v, None)?),
@@ -369,6 +382,14 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         .into());
     }
     let continued = Continued::new(parameter, args.log, vbar0).map_err(Error::from)?;
+    // A branch point's λ is its parameter's (v̄'s in a trace in v̄), and the vesicle
+    // leaves it at its value there (the recipe of the new run holds that value).
+    let point = branch_point.as_ref().map(|record| record.point(&continued));
+    if let Some(point) = &point {
+        continued
+            .apply(vesicle, point.lambda)
+            .map_err(Error::from)?;
+    }
     // The parameter's value at the start (v̄ itself, or the vesicle's).
     let p0 = parameter.of(&vesicle.parameters()).unwrap_or(vbar0);
     let lambda0 = continued.lambda(p0);
@@ -379,28 +400,27 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         }
         (None, _) => Some(solver.solve(current.clone(), Targets::at(vesicle, vbar0))?),
     };
-    let direction = match (end, resuming) {
-        (_, true) => resumed_direction(out, end, vbar0)?,
-        (Some(end), false) if end < p0 => Sign::Minus,
-        (Some(_), false) => Sign::Plus,
-        (None, false) => Sign::Minus,
+    // A resumed trace goes on: its arclength column continues (the trace restarts at
+    // s = 0), and λ keeps the direction its parameter's column last moved in. Read
+    // before the writer opens the file (HDF5 refuses a second open with other locking
+    // flags).
+    let (arclength0, travelled) = match resuming {
+        true => {
+            let run = RunFile::open(out)?;
+            let arclength = run.branch_column("arclength")?;
+            (
+                arclength.last().copied().unwrap_or(0.0),
+                run.branch_column(parameter.name())?,
+            )
+        }
+        false => (0.0, Vec::new()),
     };
+    let direction = direction_of_travel(&travelled, end, p0);
     match (end.map(|e| continued.lambda(e)), direction) {
         (Some(end), Sign::Minus) => settings.lambda_min = end,
         (Some(end), Sign::Plus) => settings.lambda_max = end,
         (None, _) => {}
     }
-    // The arclength column continues across a resume (the trace restarts at s = 0);
-    // read before the writer opens the file (HDF5 refuses a second open with other
-    // locking flags).
-    let arclength0 = match resuming {
-        true => RunFile::open(out)?
-            .branch_column("arclength")?
-            .last()
-            .copied()
-            .unwrap_or(0.0),
-        false => 0.0,
-    };
     let mut writer = if resuming {
         RunWriter::append(out)?
     } else {
@@ -473,7 +493,6 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     let mut last_state = std::time::Instant::now();
     let mut last_index = writer.n_states().checked_sub(1);
     let mut located: Vec<(SpecialPointKind, serde_json::Value)> = Vec::new();
-    let point = branch_point.as_ref().map(SpecialPointRecord::point);
     let departure = match (&point, &branch_point, &start_eq) {
         (Some(point), Some(record), _) => Departure::BranchPoint {
             point,
@@ -710,23 +729,59 @@ fn count(n: Option<usize>) -> String {
     n.map_or("?".into(), |n| n.to_string())
 }
 
-/// v̄'s direction of travel of a stored trace (its last two states), else towards
-/// `vbar_end` (module doc).
-fn resumed_direction(
-    out: &std::path::Path,
-    vbar_end: Option<f64>,
-    vbar0: f64,
-) -> Result<Sign, Error> {
-    let vbar = RunFile::open(out)?.branch_column("vbar")?;
-    Ok(match (vbar.as_slice(), vbar_end) {
-        ([.., a, b], _) if b != a => {
-            if b > a {
-                Sign::Plus
-            } else {
-                Sign::Minus
-            }
-        }
-        (_, Some(end)) if end > vbar0 => Sign::Plus,
+/// λ's direction of travel from the start value `p0`: that of the last two
+/// `travelled` values (a resumed trace's column of its parameter), else towards
+/// `end`, else down (module doc). λ = ln p moves with p.
+fn direction_of_travel(travelled: &[f64], end: Option<f64>, p0: f64) -> Sign {
+    match (travelled, end) {
+        ([.., a, b], _) if b > a => Sign::Plus,
+        ([.., a, b], _) if b < a => Sign::Minus,
+        (_, Some(end)) if end >= p0 => Sign::Plus,
         _ => Sign::Minus,
-    })
+    }
+}
+
+/// Refuses to continue the trace of `run` (a resume, a branch switch) in another
+/// parameter or scale than its own (`/branch` attributes `continuation_parameter`,
+/// `continuation_logarithmic`), before anything is written: its states, parameter
+/// column and points are those of one λ.
+fn check_continued(run: &Path, parameter: Parameter, logarithmic: bool) -> Result<(), Error> {
+    let file = RunFile::open(run)?;
+    if file.n_states() == 0 {
+        return Ok(());
+    }
+    let (stored, stored_log) = file.continued()?;
+    let mismatch = |field: &str, stored: String, given: String| RunFileError::Mismatch {
+        path: file.path().into(),
+        field: field.into(),
+        stored,
+        given,
+    };
+    if stored != parameter {
+        return Err(mismatch(
+            "parameter (/branch continuation_parameter)",
+            stored.cli_name().into(),
+            format!("--parameter {}", parameter.cli_name()),
+        )
+        .into());
+    }
+    if stored_log != logarithmic {
+        let scale = |log: bool| if log { "ln " } else { "" };
+        return Err(mismatch(
+            "log (/branch continuation_logarithmic)",
+            format!(
+                "{stored_log} (a trace in {}{})",
+                scale(stored_log),
+                stored.cli_name()
+            ),
+            format!(
+                "{} (a trace in {}{})",
+                if logarithmic { "--log" } else { "no --log" },
+                scale(logarithmic),
+                parameter.cli_name()
+            ),
+        )
+        .into());
+    }
+    Ok(())
 }

@@ -3,6 +3,7 @@
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use vesicle::io::run_file::xdmf_path;
 
 /// Runs the binary from the repository root, so that `meshes/...` paths work.
 pub fn vesicle(args: &[&str]) -> Output {
@@ -46,6 +47,33 @@ pub fn json_with(env: &[(&str, &str)], args: &[&str]) -> Value {
     value
 }
 
+/// Runs `vesicle trace --from RUN --branch-point 0` (leaving the run's first special
+/// point for `steps` steps, the first of length `ds`) into `out` with `extra` flags
+/// and the environment `env` ([`vesicle_with`]); returns its summary.
+pub fn switch_branch(
+    env: &[(&str, &str)],
+    (run, out): (&Path, &Path),
+    (steps, ds): (&str, &str),
+    extra: &[&str],
+) -> Value {
+    let mut args = vec![
+        "trace",
+        "--from",
+        arg(run),
+        "--branch-point",
+        "0",
+        "--steps",
+        steps,
+        "--ds",
+        ds,
+        "--out",
+        arg(out),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    json_with(env, &args)
+}
+
 /// A finite number field of a JSON summary.
 pub fn number(summary: &Value, field: &str) -> f64 {
     let x = summary[field]
@@ -73,6 +101,12 @@ pub fn scratch(name: &str) -> PathBuf {
     let path = std::env::temp_dir().join(format!("vesicle-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_file(&path);
     path
+}
+
+/// Removes a run file and its XDMF sidecar, either of which may be missing.
+pub fn remove_run(path: &Path) {
+    let _ = std::fs::remove_file(path);
+    let _ = std::fs::remove_file(xdmf_path(path));
 }
 
 pub fn arg(path: &Path) -> &str {

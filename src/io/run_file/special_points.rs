@@ -200,25 +200,47 @@ impl SpecialPointRecord {
         })
     }
 
+    /// The continued parameter's value at the point: its column in a trace in a
+    /// material parameter, else v̄.
+    pub fn value(&self) -> f64 {
+        self.scalars
+            .parameter
+            .map_or(self.scalars.vbar, |p| p.value)
+    }
+
     /// The engine's point back from its record, to leave it by
-    /// [`crate::solve::trace::Departure::BranchPoint`].
-    pub fn point(&self) -> SpecialPoint {
+    /// [`crate::solve::trace::Departure::BranchPoint`] in `continued`, the run's own
+    /// continuation ([`RunFile::continued`]): λ and its error from the parameter's
+    /// value (ln p and δp/p in a logarithmic trace), as [`Self::located`] converted
+    /// them.
+    pub fn point(&self, continued: &Continued) -> SpecialPoint {
         let record = self;
         let s = &record.scalars;
+        debug_assert_eq!(
+            s.parameter.map_or(Parameter::Vbar, |p| p.parameter),
+            continued.parameter,
+            "a point left in the parameter it was located in"
+        );
+        let value = self.value();
+        let (lambda, lambda_error) = match s.parameter {
+            Some(p) if continued.logarithmic => (continued.lambda(value), p.error / value),
+            Some(p) => (value, p.error),
+            None => (value, s.vbar_error),
+        };
         SpecialPoint {
             kind: match s.kind {
                 SpecialPointKind::Fold => SpecialKind::Fold,
                 _ => SpecialKind::BranchPoint,
             },
             step: s.step,
-            lambda: s.vbar,
+            lambda,
             arclength: 0.0,
             n_neg_before: s.n_neg_before,
             n_neg_after: s.n_neg_after,
             det_sign_before: None,
             det_sign_after: None,
             test_function: s.eigenvalue.unwrap_or(f64::NAN),
-            lambda_error: s.vbar_error,
+            lambda_error,
             iterations: 0,
             located: s.located,
             null_vectors: record
