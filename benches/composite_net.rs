@@ -7,7 +7,17 @@
 //! the composite vesicle Φ = 0.15 on icosphere levels and on composite nets of N rim
 //! vertices, prints the median wall time of a gradient + Hessian assembly, per element,
 //! on one thread (medians: the machines are shared), interleaving the meshes'
-//! repetitions so a change of machine load hits them alike.
+//! repetitions so a change of machine load hits them alike. The ratio of a net's cost
+//! per element to an icosphere's is taken within each repetition (the two timed one
+//! after the other) and its median printed: robust to load that changes slowly.
+//!
+//! What an element costs: the quadrature points it is integrated at (an element at an
+//! extraordinary vertex has the composite rule of `vesicle::subdivision::surface`, 10
+//! to 22 copies of the base rule) and the work per point (its N + 6 control points
+//! against a regular element's 12: the local Hessian grows as their square). The
+//! basis at every point is tabulated once per mesh, so the irregular patch evaluation
+//! is not part of an assembly. The table therefore also gives the points per element
+//! and the time per point.
 //!
 //! Environment (optional): `VESICLE_BENCH_LEVELS` (default `4,5`),
 //! `VESICLE_BENCH_NETS` (default `96,192`), `VESICLE_BENCH_REPS` (default 7).
@@ -74,11 +84,10 @@ fn main() {
     println!(
         "Composite vesicle Φ = 0.15, gradient + Hessian assembly, 1 thread, median of {reps}.\n"
     );
-    println!("| mesh | vertices | elements | irregular vertices | elements at an irregular vertex | wall (s) | per element (µs) |");
-    println!("|---|---:|---:|---:|---:|---:|---:|");
-    for ((name, v), t) in cases.iter().zip(times.iter_mut()) {
-        t.sort_by(f64::total_cmp);
-        let median = t[t.len() / 2];
+    println!("| mesh | vertices | elements | irregular vertices | elements at an irregular vertex | quadrature points per element | wall (s) | per element (µs) | per point (ns) |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for ((name, v), t) in cases.iter().zip(&times) {
+        let median = median_of(t);
         let topology = v.mesh.topology();
         let irregular: Vec<bool> = (0..v.mesh.n_vertices() as u32)
             .map(|i| topology.valence(i) != 6)
@@ -90,11 +99,51 @@ fn main() {
             .filter(|f| f.iter().any(|&i| irregular[i as usize]))
             .count();
         let elements = v.surface.n_elements();
+        let points = quadrature_points(v);
         println!(
-            "| {name} | {} | {elements} | {} | {at_irregular} | {median:.4} | {:.2} |",
+            "| {name} | {} | {elements} | {} | {at_irregular} | {:.1} | {median:.4} | {:.2} | {:.0} |",
             v.n_vertices(),
             irregular.iter().filter(|&&b| b).count(),
+            points as f64 / elements as f64,
             1e6 * median / elements as f64,
+            1e9 * median / points as f64,
         );
     }
+    println!("\nCost per element of each net over each icosphere level: median over the repetitions of the ratio within one repetition (per quadrature point in brackets).\n");
+    let icospheres = levels.len();
+    print!("| net |");
+    for (name, _) in &cases[..icospheres] {
+        print!(" / {name} |");
+    }
+    println!("\n|---|{}", "---:|".repeat(icospheres));
+    for (k, (name, v)) in cases.iter().enumerate().skip(icospheres) {
+        print!("| {name} |");
+        for (i, (_, ico)) in cases[..icospheres].iter().enumerate() {
+            let ratio = |per: &dyn Fn(&Vesicle) -> f64| {
+                let within: Vec<f64> = times[k]
+                    .iter()
+                    .zip(&times[i])
+                    .map(|(net, sphere)| (net / per(v)) / (sphere / per(ico)))
+                    .collect();
+                median_of(&within)
+            };
+            let per_element = ratio(&|v| v.surface.n_elements() as f64);
+            let per_point = ratio(&|v| quadrature_points(v) as f64);
+            print!(" {per_element:.2} ({per_point:.2}) |");
+        }
+        println!();
+    }
+}
+
+fn median_of(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted[sorted.len() / 2]
+}
+
+/// Quadrature points of all elements (the composite rule's on irregular ones).
+fn quadrature_points(v: &Vesicle) -> usize {
+    (0..v.surface.n_elements())
+        .map(|e| v.surface.n_quadrature_points(e))
+        .sum()
 }

@@ -673,22 +673,30 @@ fn a_bad_scene_file_is_an_error_naming_the_key_and_line() {
 }
 
 #[test]
-fn every_shipped_scene_parses_and_names_a_shipped_mesh() {
+fn every_shipped_scene_parses_and_names_a_shipped_mesh_or_a_valid_net() {
     let dir = shipped("scenes");
-    let mut n = 0;
+    let (mut files, mut nets) = (0, 0);
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             let s = vesicle::io::Scene::read(&path).unwrap_or_else(|e| panic!("{e}"));
-            let mesh = s.mesh.expect("a shipped scene names its mesh");
+            if let Some(net) = s.composite_net {
+                let phi = s.parameters.and_then(|p| p.solid_fraction);
+                let spec = net.spec(phi).expect("a shipped net has its solid fraction");
+                vesicle::mesh::composite_net(&spec)
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                nets += 1;
+                continue;
+            }
+            let mesh = s.mesh.expect("a shipped scene names its mesh or a net");
             assert!(
                 mesh.is_file(),
                 "{}: {} missing",
                 path.display(),
                 mesh.display()
             );
-            n += 1;
+            files += 1;
         }
     }
-    assert!(n >= 2, "scenes in {}", dir.display());
+    assert!(files >= 2 && nets >= 1, "scenes in {}", dir.display());
 }

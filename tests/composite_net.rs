@@ -1,12 +1,19 @@
 //! Problem-fitted composite nets: the generator's guarantees (a round rim of N evenly
 //! spaced vertices, a disc of solid labels, valences and angles, the grading, no
 //! symmetry about the axis), the labelled PLY file and its validation on reading, the
-//! flat reference built from a net (its limit rim and A_s0), and the CLI's refusals.
+//! flat reference built from a net (its limit rim and A_s0), the CLI's refusals, a
+//! scene's generated net (the same net as the CLI's, the same refusals), and a run on
+//! a generated net refined and traced with its labels.
 
 mod common;
 
-use common::cli::{arg, fails_with, json, scratch, stderr};
+use common::cli::{arg, fails_with, json, number, scratch, stderr};
+use serde_json::Value;
+use std::collections::HashSet;
 use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use vesicle::io::run_file::RunFile;
 use vesicle::mesh::composite::{composite_net, CompositeNetSpec};
 use vesicle::mesh::io::parse_mesh;
 use vesicle::mesh::solid::cap_fraction_of;
@@ -490,6 +497,7 @@ fn a_solve_on_a_net_restarts_from_its_run_file_exactly() {
     let net_path = scratch("restart-net.ply");
     write_mesh(&net(0.15, 24, 1), &net_path).unwrap();
     let run = scratch("restart-net.h5");
+    // The first equilibrium from the flat cap (see `scene_run`).
     let first = json(&[
         "solve",
         "--mesh",
@@ -498,6 +506,10 @@ fn a_solve_on_a_net_restarts_from_its_run_file_exactly() {
         "0.15",
         "--vbar",
         "0.98",
+        "--escapes",
+        "0",
+        "--max-iterations",
+        "25",
         "-o",
         arg(&run),
         "--json",
@@ -536,4 +548,233 @@ fn a_solve_on_a_net_restarts_from_its_run_file_exactly() {
     for p in [net_path, run, other] {
         let _ = std::fs::remove_file(p);
     }
+}
+
+// ------------------------------------------------------- generated in a scene
+
+/// A scene with a generated net, every generator parameter away from its default
+/// (the same as [`NET_FLAGS`]).
+const NET_SCENE: &str = "init = 'flat-cap'\nvbar = 0.98\n\
+    [parameters]\nsolid_fraction = 0.15\n\
+    [composite_net]\nrim_vertices = 24\nfluid_spacing = 0.3\ngrading = 1.3\nseed = 5\nrotation_deg = 17.5\n";
+const NET_FLAGS: [&str; 12] = [
+    "--solid-fraction",
+    "0.15",
+    "--rim-vertices",
+    "24",
+    "--fluid-spacing",
+    "0.3",
+    "--grading",
+    "1.3",
+    "--seed",
+    "5",
+    "--rotation-deg",
+    "17.5",
+];
+const NET_RIM: usize = 24;
+
+/// The run of [`NET_SCENE`] solved once for the tests below: the first equilibrium
+/// from the flat cap (`--escapes 0`: the axisymmetric state, 34 Newton iterations at
+/// 301 vertices; the minimizer's escape and its failing smaller-θ level take 10×
+/// longer and are not what is tested here). Its path and its `--json` summary.
+fn scene_run() -> &'static (PathBuf, Value) {
+    static RUN: OnceLock<(PathBuf, Value)> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let scene = scratch("generated.toml");
+        std::fs::write(&scene, NET_SCENE).unwrap();
+        let run = scratch("generated.h5");
+        let summary = short_run(&["solve", "--scene", arg(&scene), "--escapes", "0"], &run);
+        (run, summary)
+    })
+}
+
+/// The state of [`scene_run`], for `--init` and `--from`.
+fn scene_state() -> String {
+    format!("{}:0", arg(&scene_run().0))
+}
+
+/// `vesicle ARGS` with at most 25 iterations per stabilization level, writing `out`:
+/// its `--json` summary.
+fn short_run(args: &[&str], out: &Path) -> Value {
+    let tail = ["--max-iterations", "25", "--out", arg(out), "--json"];
+    json(&[args, &tail].concat())
+}
+
+/// Vertices shared by a solid and a fluid face.
+fn rim_vertices(faces: &[[u32; 3]], solid: &[bool]) -> usize {
+    let of = |want: bool| -> HashSet<u32> {
+        faces
+            .iter()
+            .zip(solid)
+            .filter(|(_, &s)| s == want)
+            .flat_map(|(f, _)| *f)
+            .collect()
+    };
+    of(true).intersection(&of(false)).count()
+}
+
+#[test]
+fn a_scene_generates_the_net_of_mesh_composite_bit_for_bit() {
+    let (run, summary) = scene_run();
+    assert!(
+        summary["mesh"]
+            .as_str()
+            .unwrap()
+            .ends_with("[composite_net]"),
+        "{summary}"
+    );
+    let ply = scratch("generated-cli.ply");
+    json(
+        &[
+            &["mesh", "composite"][..],
+            &NET_FLAGS,
+            &["-o", arg(&ply), "--json"],
+        ]
+        .concat(),
+    );
+    let cli = read_mesh(&ply).unwrap();
+    let stored = RunFile::open(run).unwrap().mesh().unwrap();
+    assert_eq!(stored.input_points, cli.vertices);
+    assert_eq!(stored.input_faces, cli.faces);
+    assert_eq!(stored.input_solid_labels.as_deref(), cli.solid_labels());
+    // The PLY named by a scene is the same recipe: an exact restart accepts it.
+    let scene = scratch("generated-ply.toml");
+    std::fs::write(&scene, format!("mesh = '{}'\n", arg(&ply))).unwrap();
+    let init = scene_state();
+    let same = json(&[
+        "solve",
+        "--scene",
+        arg(&scene),
+        "--init",
+        &init,
+        "--vbar",
+        "0.98",
+        "--json",
+    ]);
+    assert_eq!(same["iterations"], 0, "{same}");
+    for p in [ply, scene] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+#[test]
+fn a_scene_net_is_refused_as_the_cli_refuses_it_and_nothing_is_written() {
+    let out = scratch("generated-refused.h5");
+    let scene = scratch("generated-refused.toml");
+    let base = "init = 'flat-cap'\nvbar = 0.98\n[parameters]\nsolid_fraction = 0.15\n";
+    let cases: [(&str, &[&str]); 8] = [
+        ("rim_vertices = 8\n", &["rim_vertices = 8", "12 or more"]),
+        (
+            "rim_vertices = 100000\n",
+            &["rim_vertices = 100000", "at most"],
+        ),
+        (
+            "rim_vertices = 48\nfluid_spacing = 0.01\n",
+            &["fluid_spacing = 0.01", "allowed range"],
+        ),
+        (
+            "rim_vertices = 48\ngrading = 2\n",
+            &["grading = 2", "[1.05, 1.5]"],
+        ),
+        (
+            "rim_vertices = 48\nsolid_fraction = 0.4\n",
+            &["solid_fraction = 0.4", "(0, 1/3)"],
+        ),
+        ("rim_vertices = 48\nrotation_deg = nan\n", &["rotation"]),
+        // Another Φ than the run's: the labelled net's own refusal.
+        (
+            "rim_vertices = 24\nsolid_fraction = 0.1\n",
+            &["solid_fraction = 0.15", "0.1"],
+        ),
+        ("rim_vertice = 24\n", &["rim_vertice", "line 6"]),
+    ];
+    for (net, needles) in cases {
+        std::fs::write(&scene, format!("{base}[composite_net]\n{net}")).unwrap();
+        fails_with(&["solve", "--scene", arg(&scene), "-o", arg(&out)], needles);
+        assert!(!out.exists(), "{net} wrote {}", out.display());
+    }
+    // A net needs a solid fraction; a scene names one mesh.
+    std::fs::write(&scene, "vbar = 0.98\n[composite_net]\nrim_vertices = 24\n").unwrap();
+    fails_with(
+        &["solve", "--scene", arg(&scene), "-o", arg(&out)],
+        &["solid_fraction is required", "[composite_net]"],
+    );
+    std::fs::write(
+        &scene,
+        format!("mesh = 'x.ply'\n{base}[composite_net]\nrim_vertices = 24\n"),
+    )
+    .unwrap();
+    fails_with(
+        &["solve", "--scene", arg(&scene), "-o", arg(&out)],
+        &["mesh and [composite_net]"],
+    );
+    assert!(!out.exists());
+    let _ = std::fs::remove_file(scene);
+}
+
+#[test]
+fn a_refined_run_on_a_generated_net_keeps_its_labels_and_its_solid_area() {
+    let (run, coarse) = scene_run();
+    let fine = scratch("generated-refined.h5");
+    // The nearest equilibrium (the coarse one's, on the finer net): 21 iterations.
+    let init = scene_state();
+    let refine = ["solve", "--init", &init, "--refine", "1", "--stationary"];
+    let summary = short_run(&[&refine[..], &["--vbar", "0.98"]].concat(), &fine);
+    let (coarse_run, fine_run) = (RunFile::open(run).unwrap(), RunFile::open(&fine).unwrap());
+    let (c, f) = (coarse_run.mesh().unwrap(), fine_run.mesh().unwrap());
+    assert_eq!(fine_run.header().refinements, 1);
+    // The recipe is the generated net itself, labels included.
+    assert_eq!(f.input_points, c.input_points);
+    assert_eq!(f.input_solid_labels, c.input_solid_labels);
+    let solid_faces = |s: &[bool]| s.iter().filter(|&&b| b).count();
+    assert_eq!(
+        solid_faces(&f.face_is_solid),
+        4 * solid_faces(&c.face_is_solid)
+    );
+    assert_eq!(rim_vertices(&c.faces, &c.face_is_solid), NET_RIM);
+    assert_eq!(rim_vertices(&f.faces, &f.face_is_solid), 2 * NET_RIM);
+    // A_s0: the same limit surface, integrated on the finer elements.
+    let area0 = |r: &RunFile| r.vesicle().unwrap().solid.as_ref().unwrap().reference_area;
+    let (a_coarse, a_fine) = (area0(&coarse_run), area0(&fine_run));
+    let moved = (a_fine / a_coarse - 1.0).abs();
+    // The equilibria's solid areas: stretched by the tension only, alike on both nets.
+    let stretch = |s: &Value, a0: f64| number(s, "solid_area") / a0 - 1.0;
+    let (s_coarse, s_fine) = (stretch(coarse, a_coarse), stretch(&summary, a_fine));
+    eprintln!(
+        "A_s0 moved by {moved:.2e}; A_s/A_s0 - 1 = {s_coarse:.3e} coarse, {s_fine:.3e} refined"
+    );
+    // Measured (printed above, `cargo test --release --test composite_net a_refined_run
+    // -- --nocapture`): 2.84e-6; -4.762e-4 and -4.744e-4 (the solid compressed by the
+    // negative tension), 1.8e-6 apart. Bounds 3.5x, 4x and 5.5x over.
+    assert!(moved < 1e-5, "A_s0 {a_coarse} → {a_fine}");
+    assert!(s_fine.abs() < 2e-3, "A_s/A_s0 - 1 = {s_fine:e}");
+    assert!(
+        (s_fine - s_coarse).abs() < 1e-5,
+        "{s_coarse:e} → {s_fine:e}"
+    );
+    let _ = std::fs::remove_file(fine);
+}
+
+#[test]
+fn a_trace_on_a_generated_net_stores_its_labels_and_restarts_exactly() {
+    let traced = scratch("generated-trace.h5");
+    let from = scene_state();
+    let steps = ["--vbar-end", "0.9", "--steps", "2", "--ds", "0.02"];
+    let summary = short_run(&[&["trace", "--from", &from][..], &steps].concat(), &traced);
+    assert_eq!(number(&summary, "accepted_steps"), 2.0, "{summary}");
+    let file = RunFile::open(&traced).unwrap();
+    let net = RunFile::open(&scene_run().0).unwrap().mesh().unwrap();
+    let mesh = file.mesh().unwrap();
+    assert_eq!(mesh.input_points, net.input_points);
+    assert_eq!(mesh.input_solid_labels, net.input_solid_labels);
+    assert_eq!(Some(mesh.face_is_solid.clone()), net.input_solid_labels);
+    let k = file.n_states() - 1;
+    assert_eq!(k, 2);
+    let stored = file.state(k).unwrap();
+    let init = format!("{}:{k}", arg(&traced));
+    let vbar = format!("{}", stored.scalars.vbar_target);
+    let restarted = json(&["solve", "--init", &init, "--vbar", &vbar, "--json"]);
+    assert_eq!(restarted["iterations"], 0, "{restarted}");
+    assert_eq!(number(&restarted, "energy"), stored.scalars.energy);
+    let _ = std::fs::remove_file(traced);
 }

@@ -13,6 +13,7 @@
 mod analyze;
 mod campaign;
 mod compare;
+mod control_mesh;
 mod energy;
 mod geometry;
 mod info;

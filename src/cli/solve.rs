@@ -1,7 +1,8 @@
 //! `vesicle solve`: the equilibrium shape of a vesicle at a reduced volume v̄, or a
 //! natural-parameter sweep over a list of v̄, optionally written to a run file.
 //!
-//! Pieces: the shared inputs of [`super`] (mesh, physical parameters), [`Vesicle::new`]
+//! Pieces: the shared inputs of [`super`] (physical parameters), the control mesh read
+//! or generated from the scene ([`super::control_mesh`]), [`Vesicle::new`]
 //! (which with a solid fraction builds the flat-cap start and A_f0 itself), and the
 //! globalized Newton-KKT solver of [`vesicle::solve::newton`]. The targets are the
 //! vesicle's own `fluid_area_target` A_f0 and V0 = v̄ (4π/3) R³, R from the reference
@@ -41,6 +42,7 @@
 //! stage, the reason and the last residual; nothing is reported as a solution then,
 //! and a run file keeps the states finished before it (incomplete).
 
+use super::control_mesh::ControlMesh;
 use super::{check_not_an_input, shown, CommandError, Layers, ParameterInput, Report};
 use clap::{ArgMatches, Args, ValueEnum};
 use std::io::Write as _;
@@ -51,7 +53,7 @@ use vesicle::io::run_file::{
     vesicle_of, RunFile, RunFileError, RunHeader, RunMesh, RunWriter, StateRecord, StateScalars,
 };
 use vesicle::io::Scene;
-use vesicle::mesh::{read_mesh, TriMesh};
+use vesicle::mesh::TriMesh;
 use vesicle::model::State;
 use vesicle::model::{check_reduced_volume, Parameters, SurfaceSampler, Vesicle};
 use vesicle::solve::march::{
@@ -124,8 +126,9 @@ pub struct SolveArgs {
     #[arg(long, value_name = "FILE")]
     pub(super) scene: Option<PathBuf>,
     /// Control mesh (.off or .ply): closed, oriented, genus 0, faces counter-clockwise
-    /// seen from outside. Not needed with --init RUN.h5 or --resume of an existing run
-    /// (the run file has it); if given there, it must be the run's.
+    /// seen from outside (overrides the scene's `mesh` or `[composite_net]`). Not needed
+    /// with --init RUN.h5 or --resume of an existing run (the run file has it); if given
+    /// there, it must be the run's.
     #[arg(long, value_name = "FILE")]
     pub(super) mesh: Option<PathBuf>,
     #[command(flatten)]
@@ -223,7 +226,7 @@ pub(super) fn refused(field: &'static str, value: impl ToString, allowed: &'stat
 /// defaults), before any check against a stored run.
 pub(super) struct Inputs<'a> {
     pub(super) layers: Layers<'a>,
-    pub(super) mesh: Option<PathBuf>,
+    pub(super) mesh: Option<ControlMesh>,
     pub(super) vbar: Vec<f64>,
     pub(super) init: Option<String>,
     pub(super) aspect: Option<f64>,
@@ -242,10 +245,7 @@ impl<'a> Inputs<'a> {
         let layers = Layers::with_scene(matches, scene);
         let newton = scene.and_then(|s| s.newton).unwrap_or_default();
         Inputs {
-            mesh: args
-                .mesh
-                .clone()
-                .or_else(|| scene.and_then(|s| s.mesh.clone())),
+            mesh: ControlMesh::given(args.mesh.as_ref(), args.scene.as_deref(), scene),
             vbar: if args.vbar.is_empty() {
                 scene
                     .and_then(|s| s.vbar.clone())
@@ -354,21 +354,21 @@ fn fresh_origin(
     refinements: u32,
 ) -> Result<Origin, Error> {
     let (init, aspect) = checked_init(init, inputs.aspect, parameters.solid_fraction.is_some())?;
-    let Some(mesh_path) = &inputs.mesh else {
+    let Some(control_mesh) = &inputs.mesh else {
         return Err(Error::Missing {
             field: "mesh",
-            how:
-                "--mesh FILE (or mesh = \"FILE\" in the scene file), unless --init names a run file",
+            how: "--mesh FILE (or mesh = \"FILE\" or [composite_net] in the scene file), \
+                  unless --init names a run file",
         });
     };
-    let input = read_mesh(mesh_path)?;
+    let input = control_mesh.load(parameters.solid_fraction)?;
     // Vesicle::new makes the flat cap of a composite itself; a fluid takes its shape
     // (and so its area target and R) from the mesh it is given.
     let vesicle = vesicle_of(&input, aspect, parameters, refinements)?;
     Ok(Origin {
         input,
         vesicle,
-        mesh_name: shown(mesh_path),
+        mesh_name: control_mesh.name(),
         init: init.name().into(),
         aspect,
         start: StartState::Initial,
@@ -433,8 +433,9 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
         .into());
     }
     let mesh = run.mesh()?;
-    if let Some(path) = &inputs.mesh {
-        let given_mesh = read_mesh(path)?;
+    if let Some(control_mesh) = &inputs.mesh {
+        let given_mesh =
+            control_mesh.load(given_parameters.solid_fraction.or(stored.solid_fraction))?;
         if given_mesh.faces != mesh.input_faces
             || given_mesh.vertices != mesh.input_points
             || given_mesh.solid_labels() != mesh.input_solid_labels.as_deref()
@@ -447,7 +448,11 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
                     header.mesh_name,
                     mesh.input_points.len()
                 ),
-                given: format!("{} ({} vertices)", shown(path), given_mesh.n_vertices()),
+                given: format!(
+                    "{} ({} vertices)",
+                    control_mesh.name(),
+                    given_mesh.n_vertices()
+                ),
             }
             .into());
         }

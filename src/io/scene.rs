@@ -22,6 +22,24 @@
 //! max_iterations = 40
 //! ```
 //!
+//! Instead of a mesh file, a scene may describe a problem-fitted composite net
+//! ([`crate::mesh::composite`]) that the run generates in memory, with the parameters,
+//! names, defaults and checks of `vesicle mesh composite`:
+//!
+//! ```toml
+//! [composite_net]
+//! rim_vertices = 24             # N, 12 or more
+//! solid_fraction = 0.15         # Φ; omitted: the run's (it must be the run's)
+//! fluid_spacing = 0.3           # H; omitted: 3 rim spacings, at most 0.25
+//! grading = 1.2                 # G, in [1.05, 1.5]
+//! seed = 1
+//! rotation_deg = 0.0
+//! ```
+//!
+//! A labelled PLY net written by `vesicle mesh composite` is named with `mesh` like any
+//! other mesh. A scene names one control mesh: `mesh` and `[composite_net]` together
+//! are refused.
+//!
 //! Every table refuses unknown keys (`deny_unknown_fields`): a misspelt `tbar` must be
 //! an error naming the key and the line, not a run at the default. The command line
 //! overrides the file field by field (the CLI merges; this module only reads), so a
@@ -29,6 +47,7 @@
 //! the scene file's folder, so a scene means the same from any working directory.
 
 use super::error::{IoError, Result};
+use crate::mesh::CompositeNetSpec;
 use crate::model::Parameters;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -39,6 +58,36 @@ use std::path::{Path, PathBuf};
 pub struct NewtonScene {
     pub tolerance: Option<f64>,
     pub max_iterations: Option<usize>,
+}
+
+/// A composite net to generate (the flags of `vesicle mesh composite`, the same
+/// defaults; the ranges are checked by the generator, [`crate::mesh::composite_net`]).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompositeNetScene {
+    /// Φ the net is made for; `None`: the run's solid fraction.
+    pub solid_fraction: Option<f64>,
+    pub rim_vertices: usize,
+    pub fluid_spacing: Option<f64>,
+    pub grading: Option<f64>,
+    pub seed: Option<u64>,
+    pub rotation_deg: Option<f64>,
+}
+
+impl CompositeNetScene {
+    /// The generator's input, Φ the net's own or else `run_solid_fraction`; `None`
+    /// when neither is given.
+    pub fn spec(&self, run_solid_fraction: Option<f64>) -> Option<CompositeNetSpec> {
+        let phi = self.solid_fraction.or(run_solid_fraction)?;
+        let defaults = CompositeNetSpec::new(phi, self.rim_vertices);
+        Some(CompositeNetSpec {
+            fluid_spacing: self.fluid_spacing,
+            grading: self.grading.unwrap_or(defaults.grading),
+            seed: self.seed.unwrap_or(defaults.seed),
+            rotation: self.rotation_deg.map_or(defaults.rotation, f64::to_radians),
+            ..defaults
+        })
+    }
 }
 
 /// A number or a list of numbers.
@@ -64,6 +113,8 @@ impl From<OneOrMany> for Vec<f64> {
 pub struct Scene {
     /// The control mesh, resolved against the scene's folder by [`Scene::read`].
     pub mesh: Option<PathBuf>,
+    /// A composite net to generate instead of reading `mesh`.
+    pub composite_net: Option<CompositeNetScene>,
     /// Initial shape: `sphere`, `prolate`, `oblate`, `flat-cap`, or `RUN.h5[:K]`.
     pub init: Option<String>,
     pub aspect: Option<f64>,
@@ -94,7 +145,16 @@ impl Scene {
 
     /// Parses scene text (mesh paths left as written).
     pub fn parse(text: &str) -> std::result::Result<Scene, String> {
-        toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
+        let scene: Scene =
+            toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
+        if scene.mesh.is_some() && scene.composite_net.is_some() {
+            return Err(
+                "mesh and [composite_net] are both given: a scene names one \
+                        control mesh, a file or a net to generate"
+                    .into(),
+            );
+        }
+        Ok(scene)
     }
 }
 
@@ -116,6 +176,30 @@ mod tests {
         assert_eq!(s.vbar.map(Vec::from), Some(vec![0.9]));
         let s = Scene::parse("vbar = [0.95, 0.9]\n").unwrap();
         assert_eq!(s.vbar.map(Vec::from), Some(vec![0.95, 0.9]));
+    }
+
+    #[test]
+    fn a_composite_net_takes_the_generators_defaults_and_the_runs_solid_fraction() {
+        let s = Scene::parse("[composite_net]\nrim_vertices = 24\nrotation_deg = 90\n").unwrap();
+        let net = s.composite_net.unwrap();
+        assert_eq!(net.spec(None), None);
+        let spec = net.spec(Some(0.15)).unwrap();
+        assert_eq!(
+            spec,
+            CompositeNetSpec {
+                rotation: 90f64.to_radians(),
+                ..CompositeNetSpec::new(0.15, 24)
+            }
+        );
+        let own = Scene::parse("[composite_net]\nrim_vertices = 24\nsolid_fraction = 0.1\n")
+            .unwrap()
+            .composite_net
+            .unwrap();
+        assert_eq!(own.spec(Some(0.15)).unwrap().solid_fraction, 0.1);
+        let e = Scene::parse("mesh = 'm.ply'\n[composite_net]\nrim_vertices = 24\n").unwrap_err();
+        assert!(e.contains("mesh and [composite_net]"), "{e}");
+        let e = Scene::parse("[composite_net]\nrim_vertice = 24\n").unwrap_err();
+        assert!(e.contains("rim_vertice") && e.contains("line 2"), "{e}");
     }
 
     #[test]
