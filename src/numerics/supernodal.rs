@@ -548,14 +548,6 @@ fn factor_diagonal(
             top[(r, c)] = 0.0;
         }
     }
-    let mut chunks = Vec::with_capacity(parts);
-    let mut rest = bottom;
-    for k in 0..parts {
-        let height = rest.nrows() / (parts - k);
-        let (chunk, tail) = rest.split_at_row_mut(height);
-        chunks.push(chunk);
-        rest = tail;
-    }
     let top = top.rb();
     let solve = |mut rows: MatMut<'_, f64>| {
         solve_unit_lower_triangular_in_place(top, rows.rb_mut().transpose_mut(), Par::Seq);
@@ -566,10 +558,19 @@ fn factor_diagonal(
             }
         }
     };
+    // One chunk (every supernode of the lists): no chunk vector to allocate.
     if parts == 1 {
-        chunks.into_iter().for_each(solve);
-    } else {
-        chunks.into_par_iter().for_each(solve);
+        solve(bottom);
+        return Ok(());
     }
+    let mut chunks = Vec::with_capacity(parts);
+    let mut rest = bottom;
+    for k in 0..parts {
+        let height = rest.nrows() / (parts - k);
+        let (chunk, tail) = rest.split_at_row_mut(height);
+        chunks.push(chunk);
+        rest = tail;
+    }
+    chunks.into_par_iter().for_each(solve);
     Ok(())
 }
