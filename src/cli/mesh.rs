@@ -1,7 +1,9 @@
 //! `vesicle mesh`: writing control meshes.
 //!
 //! `mesh icosphere` writes the level-L icosphere (the shipped `meshes/icosphere-L.off`
-//! are its output), or with a solid fraction the flat-cap initial shape built on it.
+//! are its output), or with `--spacing loop` the Loop-spaced sphere net of the same
+//! level ([`vesicle::subdivision::sphere`]; the shipped `meshes/loop-sphere-L.off`),
+//! or with a solid fraction the flat-cap initial shape built on either.
 //! `mesh composite` writes a problem-fitted composite net ([`vesicle::mesh::composite`]):
 //! the labelled unit-sphere net, PLY only (the labels are a face property), which any
 //! command taking `--mesh` accepts with the same `--solid-fraction`. The
@@ -20,6 +22,7 @@ use vesicle::mesh::{
 };
 use vesicle::model::rim::RimFidelity;
 use vesicle::model::{Parameters, Vesicle};
+use vesicle::subdivision::sphere::loop_sphere;
 
 #[derive(Subcommand, Debug)]
 pub enum MeshCommand {
@@ -70,6 +73,13 @@ pub struct IcosphereArgs {
     /// Refinement level L, in 0..=7 (10·4^L + 2 vertices).
     #[arg(long, value_name = "L")]
     level: u32,
+    /// How the vertices are spaced on the sphere: `midpoint` (the icosahedron split
+    /// at edge midpoints and projected: the classic icosphere, whose spacing is kinked
+    /// across the icosahedron's edges) or `loop` (the Loop limit positions of the
+    /// subdivided icosahedron, projected: smooth spacing; the net for
+    /// `--fluid-motion radial`).
+    #[arg(long, value_enum, default_value_t = Spacing::Midpoint)]
+    spacing: Spacing,
     #[command(flatten)]
     solid: SolidInput,
     /// Output file; the extension (.off or .ply) chooses the format.
@@ -78,6 +88,13 @@ pub struct IcosphereArgs {
     /// Replace the output file if it exists.
     #[arg(long)]
     force: bool,
+}
+
+/// The vertex spacing of `mesh icosphere` (its `--spacing`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Spacing {
+    Midpoint,
+    Loop,
 }
 
 pub fn run(command: &MeshCommand) -> Result<Report> {
@@ -174,12 +191,23 @@ fn write_icosphere(args: &IcosphereArgs) -> Result<Report> {
     if !args.force && path.exists() {
         return Err(Error::WouldOverwrite { path: shown(path) });
     }
-    let (mesh, domain) = initial_shape(&icosphere(args.level)?, phi)?;
+    let sphere = match args.spacing {
+        Spacing::Midpoint => icosphere(args.level)?,
+        Spacing::Loop => loop_sphere(args.level)?,
+    };
+    let (mesh, domain) = initial_shape(&sphere, phi)?;
     write_mesh(&mesh, path)?;
 
     let mut report = Report::new(format!("wrote {}", shown(path)));
     report.put("path", shown(path))?;
     report.put("level", args.level)?;
+    report.put(
+        "spacing",
+        match args.spacing {
+            Spacing::Midpoint => "midpoint",
+            Spacing::Loop => "loop",
+        },
+    )?;
     report.put("vertices", mesh.n_vertices())?;
     report.put("faces", mesh.n_faces())?;
     report.put("edges", mesh.topology().n_edges())?;

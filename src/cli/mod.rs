@@ -38,7 +38,7 @@ use vesicle::io::run_file::{RunFile, StoredState};
 use vesicle::io::Scene;
 use vesicle::mesh::{read_mesh, SolidDomain, TriMesh};
 use vesicle::model::{check_solid_fraction, flat_cap_start};
-use vesicle::model::{MembraneQuadrature, Parameters};
+use vesicle::model::{FluidMotion, MembraneQuadrature, Parameters};
 use vesicle::solve::newton::Failure;
 use vesicle::subdivision::TriangleRule;
 
@@ -301,13 +301,24 @@ pub struct ParameterInput {
     /// Quadrature of the solid's membrane (strain) term alone: `full` (the rule of
     /// every term) or `reduced` (one point per element, against membrane locking of
     /// thin solids).
-    #[arg(long, value_name = "Q", value_parser = parse_membrane_quadrature,
+    #[arg(long, value_name = "Q", value_parser = parse_choice::<MembraneQuadrature>,
           default_value_t = Parameters::default().membrane_quadrature)]
     pub membrane_quadrature: MembraneQuadrature,
+    /// How the fluid's control points move: `stabilized` (freely, with the Newton
+    /// solver's tangential penalty, which biases the state) or `radial` (along their
+    /// rays from the origin: no penalty, the same state by any path; star-shaped
+    /// shapes only).
+    #[arg(long, value_name = "M", value_parser = parse_choice::<FluidMotion>,
+          default_value_t = Parameters::default().fluid_motion)]
+    pub fluid_motion: FluidMotion,
 }
 
-/// `--membrane-quadrature`: the error names the field and its allowed values.
-fn parse_membrane_quadrature(s: &str) -> std::result::Result<MembraneQuadrature, String> {
+/// A named choice (`--membrane-quadrature`, `--fluid-motion`): the error names the
+/// field and its allowed values.
+fn parse_choice<T>(s: &str) -> std::result::Result<T, String>
+where
+    T: std::str::FromStr<Err = vesicle::model::ModelError>,
+{
     s.parse()
         .map_err(|e: vesicle::model::ModelError| e.to_string())
 }
@@ -339,6 +350,11 @@ impl ParameterInput {
                 "membrane_quadrature",
                 self.membrane_quadrature,
                 scene.map(|p| p.membrane_quadrature),
+            ),
+            fluid_motion: layers.pick(
+                "fluid_motion",
+                self.fluid_motion,
+                scene.map(|p| p.fluid_motion),
             ),
         }
     }

@@ -420,17 +420,22 @@ fn run_origin(inputs: &Inputs, run: &RunFile) -> Result<(TriMesh, Vesicle), Erro
             return Err(mismatch(id, show(in_file), show(on_line)).into());
         }
     }
-    let (stored_rule, given_rule) = (
-        stored.membrane_quadrature,
-        given_parameters.membrane_quadrature,
-    );
-    if inputs.set("membrane_quadrature") && stored_rule != given_rule {
-        return Err(mismatch(
+    let choices = [
+        (
             "membrane_quadrature",
-            stored_rule.to_string(),
-            given_rule.to_string(),
-        )
-        .into());
+            stored.membrane_quadrature.to_string(),
+            given_parameters.membrane_quadrature.to_string(),
+        ),
+        (
+            "fluid_motion",
+            stored.fluid_motion.to_string(),
+            given_parameters.fluid_motion.to_string(),
+        ),
+    ];
+    for (id, in_file, on_line) in choices {
+        if inputs.set(id) && in_file != on_line {
+            return Err(mismatch(id, in_file, on_line).into());
+        }
     }
     let mesh = run.mesh()?;
     if let Some(control_mesh) = &inputs.mesh {

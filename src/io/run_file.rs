@@ -79,9 +79,7 @@ use super::xdmf::{self, XdmfLayout};
 use super::{temporary_beside, write_atomically};
 use crate::io::IoError;
 use crate::mesh::TriMesh;
-use crate::model::{
-    MembraneQuadrature, ModelError, Parameter, Parameters, SampledSurface, SurfaceSampler, Vesicle,
-};
+use crate::model::{ModelError, Parameter, Parameters, SampledSurface, SurfaceSampler, Vesicle};
 use crate::model::{ReducedScalars, State};
 use crate::solve::newton::{Anchor, Equilibrium};
 use h5::types::VarLenUnicode;
@@ -967,6 +965,7 @@ fn write_header(file: &h5::File, h: &RunHeader) -> h5::Result<()> {
     set_attr(file, "spontaneous_curvature", &p.spontaneous_curvature)?;
     set_attr(file, "quadrature_degree", &p.quadrature_degree)?;
     set_str(file, "membrane_quadrature", p.membrane_quadrature.name())?;
+    set_str(file, "fluid_motion", p.fluid_motion.name())?;
     set_str(file, "mesh", &h.mesh_name)?;
     if let Some(level) = h.mesh_level {
         set_attr(file, "mesh_level", &level)?;
@@ -1635,13 +1634,16 @@ fn read_state_core(group: &h5::Group) -> h5::Result<State> {
     })
 }
 
-/// The membrane's rule; files written before it existed integrate it with the
-/// main rule (`full`).
-fn get_membrane_quadrature(file: &h5::File) -> h5::Result<MembraneQuadrature> {
-    if !attr_names(file).iter().any(|n| n == "membrane_quadrature") {
-        return Ok(MembraneQuadrature::Full);
+/// A named choice of the parameters (`membrane_quadrature`, `fluid_motion`); files
+/// written before it existed used the default (`full`, `stabilized`).
+fn get_choice<T>(file: &h5::File, name: &str) -> h5::Result<T>
+where
+    T: Default + std::str::FromStr<Err = crate::model::ModelError>,
+{
+    if !attr_names(file).iter().any(|n| n == name) {
+        return Ok(T::default());
     }
-    get_str(file, "membrane_quadrature")?
+    get_str(file, name)?
         .parse()
         .map_err(|e: crate::model::ModelError| h5::Error::from(e.to_string()))
 }
@@ -1658,7 +1660,8 @@ fn read_header(file: &h5::File) -> h5::Result<RunHeader> {
             poisson: get_attr(file, "poisson")?,
             spontaneous_curvature: get_attr(file, "spontaneous_curvature")?,
             quadrature_degree: get_attr(file, "quadrature_degree")?,
-            membrane_quadrature: get_membrane_quadrature(file)?,
+            membrane_quadrature: get_choice(file, "membrane_quadrature")?,
+            fluid_motion: get_choice(file, "fluid_motion")?,
         },
         mesh_name: get_str(file, "mesh")?,
         mesh_level: get_opt(file, "mesh_level")?,

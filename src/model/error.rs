@@ -22,6 +22,12 @@ pub enum ModelError {
         field: &'static str,
         how: &'static str,
     },
+    #[error("fluid_motion = radial needs every control point away from the origin (the centre of its rays): control point {vertex} is at distance {distance:e} of a mesh of radius {radius:e}; centre the mesh or use fluid_motion = stabilized")]
+    RayAtOrigin {
+        vertex: usize,
+        distance: f64,
+        radius: f64,
+    },
     #[error(transparent)]
     Mesh(#[from] MeshError),
     #[error(transparent)]

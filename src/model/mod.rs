@@ -40,6 +40,29 @@
 //! without it the one-point rule would integrate the reference area `∫ sqrt(det G)`,
 //! not constant on a Loop element, with its own O(h²) error.
 //!
+//! # The fluid's parametrization (`fluid_motion`)
+//! The fluid has no in-plane stiffness: its energy, area and volume depend on the
+//! shape only, so moving its control points along the surface changes them only by
+//! discretization error. Those tangential motions are near-zero modes of either sign
+//! of the discrete Hessian, and the discrete energy over all control-point positions
+//! is flat and not convex along them (validation/NEWTON.md): it has several
+//! stationary points, reached by different paths. Two discrete problems are offered:
+//! - `stabilized`: all control points free, the tangential modes held by the
+//!   Newton solver's tangential penalty ([`crate::solve::stabilization`]), whose
+//!   force carries the fluid's tangential residual; the state is biased by it.
+//! - `radial`: a fluid control point (of no solid element) moves only along its ray
+//!   `x_i = ρ_i d_i`, d_i the unit vector from the origin to its position on the
+//!   control mesh; solid control points move freely. The nets of a star-shaped
+//!   fluid surface are then fixed by the shape (the rays are a property of the mesh,
+//!   not of a solve): the stationary point of the Lagrangian on that set has no
+//!   stabilization, does not depend on the path that reached it, and satisfies the
+//!   scale identity 2γA_f = 3PV of a fluid exactly (the scaling x → λx moves every
+//!   point along its ray). Its residual is the force along the rays (and the whole
+//!   force on solid vertices); the force across the rays is what the restriction
+//!   carries, a discretization error that vanishes as the net is refined
+//!   (validation/CONVERGENCE.md). Shapes must be star-shaped about the origin
+//!   (prolates, oblates, inflated composites; not stomatocytes).
+//!
 //! Units: lengths in units of the control mesh, `B_f = 1`. Reduced quantities are
 //! formed by [`Reduced`] with `R = sqrt(A/4π)`, `A = A_f0 + A_s0`.
 
@@ -68,8 +91,8 @@ pub use parameter::{Moduli, ModuliValues, Parameter};
 pub use sampled::{SampledSurface, SurfaceSampler};
 pub use state::{limit_normals, lumped_areas, ReducedScalars, State, Targets};
 pub use vesicle::{
-    check_reduced_volume, check_solid_fraction, flat_cap_start, Energies, MembraneQuadrature,
-    Parameters, TermIndex, Vesicle, VBAR_MAX_SOLID,
+    check_reduced_volume, check_solid_fraction, flat_cap_start, Energies, FluidMotion,
+    MembraneQuadrature, Parameters, TermIndex, Vesicle, VBAR_MAX_SOLID,
 };
 
 /// Reference metrics of the solid elements at the points of one quadrature rule.

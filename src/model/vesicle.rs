@@ -110,6 +110,20 @@ pub fn flat_cap_start(sphere: &TriMesh, phi: f64) -> Result<(TriMesh, SolidDomai
     Ok(flat_cap(sphere, cap_fraction_of(phi))?)
 }
 
+/// The rays of `fluid_motion = radial` need every control point well away from the
+/// origin (1e-6 of the mesh's radius: closer, a ray's direction is round-off).
+fn check_rays(points: &[Vector3<f64>]) -> Result<()> {
+    let radius = points.iter().map(|p| p.norm()).fold(0.0, f64::max);
+    match points.iter().position(|p| !(p.norm() > 1e-6 * radius)) {
+        Some(vertex) => Err(ModelError::RayAtOrigin {
+            vertex,
+            distance: points[vertex].norm(),
+            radius,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// How the solid's membrane (strain) energy is integrated ([`super`] module doc).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -122,36 +136,64 @@ pub enum MembraneQuadrature {
     Reduced,
 }
 
-impl MembraneQuadrature {
-    /// The name in run files, scenes and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            MembraneQuadrature::Full => "full",
-            MembraneQuadrature::Reduced => "reduced",
+/// `name`, `Display` and `FromStr` of a parameter that is one of a few named
+/// choices: the name is what run files, scenes and the command line spell, and a
+/// name outside the list is an error naming the field and the allowed values.
+macro_rules! named_choice {
+    ($kind:ident, $field:literal, $first:ident => $first_name:literal
+        $(, $variant:ident => $name:literal)*) => {
+        impl $kind {
+            /// The name in run files, scenes and on the command line.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $kind::$first => $first_name,
+                    $($kind::$variant => $name,)*
+                }
+            }
         }
-    }
+
+        impl std::fmt::Display for $kind {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl std::str::FromStr for $kind {
+            type Err = ModelError;
+            fn from_str(s: &str) -> Result<Self> {
+                match s {
+                    $first_name => Ok($kind::$first),
+                    $($name => Ok($kind::$variant),)*
+                    _ => Err(ModelError::Choice {
+                        field: $field,
+                        value: s.to_string(),
+                        allowed: concat!($first_name $(, ", ", $name)*),
+                    }),
+                }
+            }
+        }
+    };
 }
 
-impl std::fmt::Display for MembraneQuadrature {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
+named_choice!(MembraneQuadrature, "membrane_quadrature", Full => "full", Reduced => "reduced");
+
+/// How the control points of the fluid move ([`super`] module doc, "The fluid's
+/// parametrization"): which discrete problem an equilibrium solves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FluidMotion {
+    /// Every control point moves freely; the fluid's tangential near-zero modes are
+    /// held by the tangential stabilization of the Newton solver, whose force biases
+    /// the converged state.
+    #[default]
+    Stabilized,
+    /// A fluid control point moves only along its ray from the origin through its
+    /// position on the control mesh; solid control points move freely. A stationary
+    /// point of the Lagrangian on that set of nets has no stabilization at all.
+    Radial,
 }
 
-impl std::str::FromStr for MembraneQuadrature {
-    type Err = ModelError;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "full" => Ok(MembraneQuadrature::Full),
-            "reduced" => Ok(MembraneQuadrature::Reduced),
-            _ => Err(ModelError::Choice {
-                field: "membrane_quadrature",
-                value: s.to_string(),
-                allowed: "full, reduced",
-            }),
-        }
-    }
-}
+named_choice!(FluidMotion, "fluid_motion", Stabilized => "stabilized", Radial => "radial");
 
 /// Physical and numerical parameters of a vesicle, in the reduced groups.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -174,6 +216,9 @@ pub struct Parameters {
     /// The rule of the membrane term alone: `full` (the main rule) or `reduced`
     /// (one point per element); absent in older run files and scenes, read as full.
     pub membrane_quadrature: MembraneQuadrature,
+    /// How the fluid's control points move: `stabilized` or `radial`; absent in
+    /// older run files and scenes, read as stabilized.
+    pub fluid_motion: FluidMotion,
 }
 
 impl Default for Parameters {
@@ -186,6 +231,7 @@ impl Default for Parameters {
             spontaneous_curvature: 0.0,
             quadrature_degree: 6,
             membrane_quadrature: MembraneQuadrature::Full,
+            fluid_motion: FluidMotion::Stabilized,
         }
     }
 }
@@ -320,6 +366,9 @@ impl Vesicle {
         parameters: Parameters,
         refinements: u32,
     ) -> Result<Self> {
+        if parameters.fluid_motion == FluidMotion::Radial {
+            check_rays(&mesh.vertices)?;
+        }
         let rule = TriangleRule::dunavant(parameters.quadrature_degree)?;
         let surface = LoopSurface::new(&mesh, rule)?;
         let assembler = Assembler::new(&surface);
@@ -457,6 +506,27 @@ impl Vesicle {
             }
         }
         fluid
+    }
+
+    /// The unit rays d_i of the fluid's control points for `fluid_motion = radial`
+    /// ([`super`] module doc), from the origin through the control mesh's points
+    /// (on solid vertices too, unused there); `None` for `stabilized`.
+    pub fn fluid_rays(&self) -> Option<Vec<Vector3<f64>>> {
+        (self.parameters().fluid_motion == FluidMotion::Radial)
+            .then(|| self.mesh.vertices.iter().map(|p| p.normalize()).collect())
+    }
+
+    /// `x` with every fluid control point moved onto its ray (the nearest point of
+    /// the ray, `d_i (d_i · x_i)`): the start of a radial solve. Unchanged for
+    /// `stabilized`.
+    pub fn onto_rays(&self, x: &mut [Vector3<f64>]) {
+        if let Some(rays) = self.fluid_rays() {
+            for ((p, d), fluid) in x.iter_mut().zip(&rays).zip(self.fluid_vertices()) {
+                if fluid {
+                    *p = d * d.dot(p);
+                }
+            }
+        }
     }
 
     /// The [`Vesicle::assemble`] coefficients whose Hessian is that of the

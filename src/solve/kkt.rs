@@ -23,6 +23,20 @@
 //! stale one (from before the last factorization). Residuals at other points
 //! ([`KktSystem::evaluate`]) use a second assembly and leave the loaded state intact.
 //!
+//! # Radial fluid motion
+//!
+//! With `fluid_motion = radial` ([`crate::model`] module doc) the unknowns are
+//! X = T q, one coordinate ρ_i along its ray d_i per fluid vertex and three per solid
+//! vertex (the map T of [`ReducedSpace`], with the rays in place of the normals). The
+//! step solves the same KKT system restricted to that space: K_T = Tᵀ K T is
+//! factored (one row per fluid vertex instead of three) and every solve returns
+//! T K_T⁻¹ Tᵀ b, so steps, tangents and escape directions stay on the rays exactly;
+//! the constraint rows become C T, and the residual is Tᵀ r (the force along the
+//! rays, [`super::stabilization`]). Haynsworth's count then gives the inertia of the
+//! restricted problem. [`KktSystem::apply`] and [`KktSystem::hessian_product`] apply
+//! the restricted operator T Tᵀ K T Tᵀ, so they stay the inverse of the solves on
+//! that space.
+//!
 //! An assembly of ∇²L is the largest cost of an iteration after the factorization, so
 //! none is repeated: each workspace remembers the state and moduli it holds ∇²L of
 //! ([`AssembledAt`]), and [`KktSystem::assemble`] of that same state (the start of
@@ -40,6 +54,8 @@ use crate::assembly::Assembly;
 use crate::energy::Order;
 use crate::model::{Energies, ModuliValues, State, Targets, Vesicle};
 use crate::numerics::linear::{symmetric_product, FactorError, Inertia, SymmetricFactor};
+use crate::numerics::ordering::Ordering;
+use crate::stability::reduced::ReducedSpace;
 use nalgebra::Vector3;
 use std::time::Instant;
 
@@ -146,11 +162,75 @@ impl AssembledAt {
     }
 }
 
+/// The system restricted to radial fluid motion (module doc).
+struct RadialSystem {
+    /// The unit ray d_i of every vertex (used on fluid vertices).
+    rays: Vec<Vector3<f64>>,
+    space: ReducedSpace,
+    factor: SymmetricFactor,
+    /// Upper-CSC values of K_T (+ δ M_T).
+    values: Vec<f64>,
+    /// Value position of each reduced diagonal entry.
+    diagonal: Vec<usize>,
+}
+
+impl RadialSystem {
+    fn new(vesicle: &Vesicle, rays: Vec<Vector3<f64>>) -> Result<Self, FactorError> {
+        let space = ReducedSpace::new(vesicle);
+        let n = space.dim();
+        let factor = SymmetricFactor::with_ordering(
+            n,
+            space.col_ptr().to_vec(),
+            space.row_idx().to_vec(),
+            space.vertex_offsets(),
+            Ordering::Automatic,
+        )?;
+        Ok(RadialSystem {
+            rays,
+            diagonal: (0..n).map(|j| space.col_ptr()[j + 1] - 1).collect(),
+            values: vec![0.0; space.row_idx().len()],
+            space,
+            factor,
+        })
+    }
+
+    /// `u ← T Tᵀ u`: the part of a full vector along the rays on fluid vertices.
+    fn project(&self, u: &mut [f64]) {
+        for (v, d) in self.rays.iter().enumerate() {
+            if !self.space.is_full(v) {
+                let uv = Vector3::new(u[3 * v], u[3 * v + 1], u[3 * v + 2]);
+                u[3 * v..3 * v + 3].copy_from_slice((d * d.dot(&uv)).as_slice());
+            }
+        }
+    }
+
+    /// T K_T⁻¹ Tᵀ applied in place to the `k` full columns of `data`.
+    fn solve_in_place(&mut self, data: &mut [f64], k: usize) {
+        let (n, m) = (data.len() / k, self.space.dim());
+        let mut q = vec![0.0; m * k];
+        for j in 0..k {
+            self.space.restrict(
+                &self.rays,
+                &data[j * n..(j + 1) * n],
+                &mut q[j * m..(j + 1) * m],
+            );
+        }
+        self.factor.solve_in_place(&mut q, k);
+        for j in 0..k {
+            let u = self.space.extend(&self.rays, &q[j * m..(j + 1) * m]);
+            for (v, uv) in u.iter().enumerate() {
+                data[j * n + 3 * v..j * n + 3 * v + 3].copy_from_slice(uv.as_slice());
+            }
+        }
+    }
+}
+
 /// The KKT system of one vesicle: factorization, assemblies and buffers, reused
 /// across states and solves (nothing is allocated per Newton iteration but the step).
 pub struct KktSystem<'a> {
     vesicle: &'a Vesicle,
-    factor: SymmetricFactor,
+    /// The factor of the full K (`None` when `radial` holds the restricted one).
+    factor: Option<SymmetricFactor>,
     /// The assembled (loaded) state's values, gradients and Hessian.
     ws: Assembly,
     /// Assemblies at other points (residuals, line-search trials).
@@ -176,12 +256,22 @@ pub struct KktSystem<'a> {
     trial_coefficients: Vec<f64>,
     zeros: Vec<f64>,
     generation: u64,
+    /// The system restricted to radial fluid motion, if the vesicle's fluid moves so.
+    radial: Option<RadialSystem>,
 }
 
 impl<'a> KktSystem<'a> {
     pub fn new(vesicle: &'a Vesicle) -> Result<Self, FactorError> {
         let pattern = vesicle.assembler.pattern();
-        let factor = pattern.symmetric_factor()?;
+        let radial = match vesicle.fluid_rays() {
+            Some(rays) => Some(RadialSystem::new(vesicle, rays)?),
+            None => None,
+        };
+        // The full pattern's analysis is only needed without the restriction.
+        let factor = match radial {
+            Some(_) => None,
+            None => Some(pattern.symmetric_factor()?),
+        };
         let nv = vesicle.n_vertices();
         let diagonal_blocks = (0..nv as u32)
             .map(|v| {
@@ -207,6 +297,7 @@ impl<'a> KktSystem<'a> {
             trial_coefficients: vec![0.0; nt],
             zeros: vec![0.0; nt],
             generation: 0,
+            radial,
         })
     }
 
@@ -216,7 +307,33 @@ impl<'a> KktSystem<'a> {
 
     /// The factor's ordering, fill and numeric factorizations so far.
     pub fn linear_solver(&self) -> crate::numerics::linear::LinearSolverStats {
-        self.factor.stats()
+        match (&self.radial, &self.factor) {
+            (Some(r), _) => r.factor.stats(),
+            (None, Some(f)) => f.stats(),
+            (None, None) => unreachable!("one of the factors exists"),
+        }
+    }
+
+    /// Whether the fluid's control points move along their rays only (module doc).
+    pub fn is_radial(&self) -> bool {
+        self.radial.is_some()
+    }
+
+    /// `u ← T Tᵀ u` for radial fluid motion (module doc); nothing otherwise.
+    fn project(&self, u: &mut [f64]) {
+        if let Some(r) = &self.radial {
+            r.project(u);
+        }
+    }
+
+    /// (K + δM)⁻¹ of the last factorization applied in place to `k` columns of 3n,
+    /// on the rays for radial fluid motion (module doc).
+    fn solve_columns(&mut self, data: &mut [f64], k: usize) {
+        match (&mut self.radial, &mut self.factor) {
+            (Some(r), _) => r.solve_in_place(data, k),
+            (None, Some(f)) => f.solve_in_place(data, k),
+            (None, None) => unreachable!("one of the factors exists"),
+        }
     }
 
     /// 3 × vertices, the order of K.
@@ -242,13 +359,16 @@ impl<'a> KktSystem<'a> {
             .assemble(x, &self.zeros, Order::Gradient, &mut self.ws);
         let i = self.vesicle.index;
         let n = 3 * x.len();
-        let ge: Vec<f64> = (0..n)
+        let mut ge: Vec<f64> = (0..n)
             .map(|k| energy_gradient(self.vesicle, &self.ws, k))
             .collect();
-        let (ga, gv) = (
-            &self.ws.gradients[i.fluid_area],
-            &self.ws.gradients[i.volume],
-        );
+        let mut ga = self.ws.gradients[i.fluid_area].clone();
+        let mut gv = self.ws.gradients[i.volume].clone();
+        // The residual that a radial solve drives to zero is the projected one.
+        for g in [&mut ge, &mut ga, &mut gv] {
+            self.project(g);
+        }
+        let (ga, gv) = (&ga, &gv);
         let (aa, av, vv) = (dot(ga, ga), dot(ga, gv), dot(gv, gv));
         let (ea, ev) = (dot(&ge, ga), dot(&ge, gv));
         let det = aa * vv - av * av;
@@ -421,7 +541,7 @@ impl<'a> KktSystem<'a> {
             if stab.is_fluid(v) {
                 tang2 += r.norm_squared() - rn * rn;
             }
-            let total = r + stab.force(v, &state.x[v]);
+            let total = stab.total_force(v, r, &state.x[v]);
             total2 += total.norm_squared();
             for c in 0..3 {
                 if !use_trial {
@@ -473,8 +593,22 @@ impl<'a> KktSystem<'a> {
         let n = self.dimension();
         self.generation += 1;
         let t = Instant::now();
-        let inertia = if shift == 0.0 {
-            self.factor.factor(&self.hessian)
+        let inertia = if let Some(r) = &mut self.radial {
+            let pattern = self.vesicle.assembler.pattern();
+            r.space
+                .restrict_hessian(pattern, &self.hessian, &r.rays, &mut r.values);
+            if shift != 0.0 {
+                let unit = shift * stab.mean_diag;
+                let offsets = r.space.vertex_offsets();
+                for (v, m) in stab.mass.iter().enumerate() {
+                    for j in offsets[v]..offsets[v + 1] {
+                        r.values[r.diagonal[j]] += unit * m;
+                    }
+                }
+            }
+            r.factor.factor(&r.values)
+        } else if let (true, Some(f)) = (shift == 0.0, &mut self.factor) {
+            f.factor(&self.hessian)
         } else {
             self.shifted.copy_from_slice(&self.hessian);
             let unit = shift * stab.mean_diag;
@@ -483,7 +617,10 @@ impl<'a> KktSystem<'a> {
                     self.shifted[b[s]] += unit * stab.mass[v];
                 }
             }
-            self.factor.factor(&self.shifted)
+            self.factor
+                .as_mut()
+                .expect("the full factor exists without the restriction")
+                .factor(&self.shifted)
         };
         timings.factorization_s += t.elapsed().as_secs_f64();
         timings.factorizations += 1;
@@ -492,8 +629,10 @@ impl<'a> KktSystem<'a> {
         let i = self.vesicle.index;
         self.rhs[n..2 * n].copy_from_slice(&self.ws.gradients[i.fluid_area]);
         self.rhs[2 * n..3 * n].copy_from_slice(&self.ws.gradients[i.volume]);
-        self.solution[..3 * n].copy_from_slice(&self.rhs[..3 * n]);
-        self.factor.solve_in_place(&mut self.solution[..3 * n], 3);
+        let mut solution = std::mem::take(&mut self.solution);
+        solution[..3 * n].copy_from_slice(&self.rhs[..3 * n]);
+        self.solve_columns(&mut solution[..3 * n], 3);
+        self.solution = solution;
         let (ca, cv) = (&self.rhs[n..2 * n], &self.rhs[2 * n..3 * n]);
         let (y, z) = self.solution[..3 * n].split_at(n);
         let (za, zv) = z.split_at(n);
@@ -551,7 +690,7 @@ impl<'a> KktSystem<'a> {
         let mut y: Vec<f64> = (0..k)
             .flat_map(|j| rhs[j * m..j * m + n].iter().copied())
             .collect();
-        self.factor.solve_in_place(&mut y, k);
+        self.solve_columns(&mut y, k);
         let i = self.vesicle.index;
         let (ca, cv) = (
             &self.ws.gradients[i.fluid_area],
@@ -572,10 +711,20 @@ impl<'a> KktSystem<'a> {
         Ok(())
     }
 
-    /// `out = K v` (3n) with the loaded K = ∇²L + ∇²S, unshifted.
+    /// `out = K v` (3n) with the loaded K = ∇²L + ∇²S, unshifted (restricted to the
+    /// rays for radial fluid motion, module doc).
     pub fn hessian_product(&self, v: &[f64], out: &mut [f64]) {
         let pattern = self.vesicle.assembler.pattern();
-        symmetric_product(pattern.col_ptr(), pattern.row_idx(), &self.hessian, v, out);
+        let mut pv = v.to_vec();
+        self.project(&mut pv);
+        symmetric_product(
+            pattern.col_ptr(),
+            pattern.row_idx(),
+            &self.hessian,
+            &pv,
+            out,
+        );
+        self.project(out);
     }
 
     /// `out = [K Cᵀ; C 0] v` with the loaded K and C.
@@ -587,11 +736,15 @@ impl<'a> KktSystem<'a> {
             &self.ws.gradients[i.volume],
         );
         self.hessian_product(&v[..n], &mut out[..n]);
-        for q in 0..n {
-            out[q] += ca[q] * v[n] + cv[q] * v[n + 1];
+        let mut c = [ca.clone(), cv.clone()];
+        for g in &mut c {
+            self.project(g);
         }
-        out[n] = dot(ca, &v[..n]);
-        out[n + 1] = dot(cv, &v[..n]);
+        for q in 0..n {
+            out[q] += c[0][q] * v[n] + c[1][q] * v[n + 1];
+        }
+        out[n] = dot(&c[0], &v[..n]);
+        out[n + 1] = dot(&c[1], &v[..n]);
     }
 
     /// Puts `x` back on A_f = A_f0, V = V0 by Gauss–Newton along the constraint
@@ -618,10 +771,12 @@ impl<'a> KktSystem<'a> {
             if (c[0] / targets.fluid_area).abs() < goal && (c[1] / targets.volume).abs() < goal {
                 return true;
             }
-            let (ga, gv) = (
-                &self.trial.gradients[i.fluid_area],
-                &self.trial.gradients[i.volume],
-            );
+            let mut ga = self.trial.gradients[i.fluid_area].clone();
+            let mut gv = self.trial.gradients[i.volume].clone();
+            // Radial fluid motion corrects along the rays only.
+            self.project(&mut ga);
+            self.project(&mut gv);
+            let (ga, gv) = (&ga, &gv);
             let gram = [[dot(ga, ga), dot(ga, gv)], [dot(gv, ga), dot(gv, gv)]];
             let Some(w) = solve2(gram, c) else {
                 return false;

@@ -23,6 +23,16 @@
 //! [`Mode::Stationary`]): minimizing there would follow negative modes that appear as
 //! θ drops into a descent longer than one level allows.
 //!
+//! # Radial fluid motion (`fluid_motion = radial`)
+//!
+//! When the vesicle's fluid moves along fixed rays ([`crate::model`] module doc),
+//! there is no stabilization and one level only: a fresh start is first moved onto
+//! the rays ([`Vesicle::onto_rays`]), and the solve, globalized as below, converges
+//! when the force along the rays (and the whole force on solid vertices) is below
+//! the tolerance. The state is an equilibrium of the restricted discrete problem
+//! ([`EquilibriumKind::Radial`]) with S = 0, whatever path reached it; a restart
+//! solves the same problem again.
+//!
 //! # The released level (`release_stabilization`, off by default)
 //!
 //! The levels leave the fluid's tangential force carried by the last level's
@@ -265,6 +275,9 @@ pub struct Equilibrium {
     /// Why a re-anchored solve at a smaller θ failed, if it did: the returned state is
     /// then the converged equilibrium of the previous level (larger θ, as in `last`).
     pub smaller_theta_failure: Option<SolveError>,
+    /// The fluid moved along its rays only (module doc): the state solves the
+    /// restricted problem, with no stabilization.
+    pub radial: bool,
     pub timings: Timings,
 }
 
@@ -282,6 +295,10 @@ pub enum EquilibriumKind {
     /// Of L + S at a larger θ than the schedule's last, which failed
     /// (`smaller_theta_failure`).
     StabilizedIncomplete,
+    /// Of L on the nets whose fluid control points lie on their rays (radial fluid
+    /// motion, module doc): no stabilization; the force across the rays is not
+    /// balanced, a discretization error.
+    Radial,
 }
 
 impl Equilibrium {
@@ -291,7 +308,9 @@ impl Equilibrium {
 
     /// Which problem this state solves, for a solve run with `tolerance`.
     pub fn kind(&self, tolerance: f64) -> EquilibriumKind {
-        if self.last.tangential_residual < tolerance {
+        if self.radial {
+            EquilibriumKind::Radial
+        } else if self.last.tangential_residual < tolerance {
             EquilibriumKind::Discrete
         } else if self.smaller_theta_failure.is_some() {
             EquilibriumKind::StabilizedIncomplete
@@ -535,7 +554,11 @@ impl<'a> NewtonSolver<'a> {
         let restarting = anchor.is_some();
         let release = self.settings.release_stabilization;
         let mut theta = anchor.map_or(self.settings.tangential_stiffness, |a| a.theta);
+        let radial = self.kkt.is_radial();
         let mut state = start;
+        if radial && anchor.is_none() {
+            self.vesicle.onto_rays(&mut state.x);
+        }
         let mut best: Option<Equilibrium> = None;
         let mut levels = 0;
         let mut escapes = 0;
@@ -567,7 +590,8 @@ impl<'a> NewtonSolver<'a> {
                     eq.anchor_levels = levels;
                     eq.escapes = escapes;
                     let at_min = theta <= self.settings.min_tangential_stiffness * (1.0 + 1e-12);
-                    let done = eq.last.tangential_residual < self.settings.tolerance
+                    let done = radial
+                        || eq.last.tangential_residual < self.settings.tolerance
                         || theta == 0.0
                         || (at_min && !release);
                     state = eq.state.clone();
@@ -949,6 +973,7 @@ impl<'a> NewtonSolver<'a> {
             physical_escapes: 0,
             escape_failure: None,
             smaller_theta_failure: None,
+            radial: self.kkt.is_radial(),
             timings: Timings::default(),
         }
     }
@@ -998,6 +1023,7 @@ impl<'a> NewtonSolver<'a> {
             physical_escapes: 0,
             escape_failure: None,
             smaller_theta_failure: None,
+            radial: self.kkt.is_radial(),
             timings: Timings::default(),
         })
     }

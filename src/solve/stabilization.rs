@@ -31,6 +31,15 @@
 //! and the state is a stationary point of the physical Lagrangian in every
 //! control-point direction: an equilibrium of the discrete problem with no bias.
 //!
+//! # Radial fluid motion (no penalty)
+//!
+//! With `fluid_motion = radial` ([`crate::model`] module doc) the fluid's control
+//! points move along fixed rays d_i only, and the tangential modes are not in the
+//! space at all: S = 0, no support, and the residual of a fluid vertex is the force
+//! along its ray, `d_i (d_i · r_i)` ([`Stabilization::total_force`]); the Newton
+//! system is the Hessian restricted to the rays ([`super::kkt`]). The penalty's
+//! θ is kept only as a record.
+//!
 //! An [`Anchor`] is what a stored state needs to rebuild exactly the stabilization it
 //! was converged with (X^a, θ, d̄): then it is its own solution again.
 
@@ -66,6 +75,8 @@ pub struct Stabilization {
     /// The 3-2-1 support of the unstabilized level (module doc): vertex, spring
     /// stiffness times the projector Q. Empty for θ > 0.
     pub(super) supports: Vec<(usize, Matrix3<f64>)>,
+    /// The fluid's rays of radial motion (module doc); `None`: the penalty.
+    pub(super) rays: Option<Vec<Vector3<f64>>>,
 }
 
 impl Stabilization {
@@ -81,10 +92,16 @@ impl Stabilization {
         let nv = x.len();
         let area = lumped_areas(vesicle, x);
         let mean_area = area.iter().sum::<f64>() / nv as f64;
-        let mu = theta * mean_diag / mean_area;
+        let rays = vesicle.fluid_rays();
+        // Radial motion has no penalty (module doc).
+        let mu = if rays.is_some() {
+            0.0
+        } else {
+            theta * mean_diag / mean_area
+        };
         // The springs' stiffness does not change the solution (module doc); the
         // diagonal's scale keeps the factorization's pivots of one size.
-        let supports = if theta == 0.0 {
+        let supports = if theta == 0.0 && rays.is_none() {
             three_two_one(x)
                 .into_iter()
                 .map(|(v, q)| (v, q * mean_diag))
@@ -103,6 +120,7 @@ impl Stabilization {
             theta,
             fluid: fluid_vertex.to_vec(),
             supports,
+            rays,
         }
     }
 
@@ -153,6 +171,20 @@ impl Stabilization {
             }
         }
         f
+    }
+
+    /// The residual the solve drives to zero at vertex `v` for the physical force
+    /// `r`: `r + ∇S`, or the force along the ray of a radially moving fluid vertex.
+    pub fn total_force(&self, v: usize, r: Vector3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
+        match &self.rays {
+            Some(rays) if self.fluid[v] => rays[v] * rays[v].dot(&r),
+            _ => r + self.force(v, x),
+        }
+    }
+
+    /// The fluid's rays if its control points move radially (module doc).
+    pub fn rays(&self) -> Option<&[Vector3<f64>]> {
+        self.rays.as_deref()
     }
 
     /// S(X).

@@ -43,6 +43,12 @@
 //!   instability only if that needed tangential motion of the fluid, which it never
 //!   does in the continuum.
 //!
+//! With `fluid_motion = radial` ([`crate::model`] module doc) the fluid coordinate is
+//! the displacement φ_i d_i along the vertex's ray instead: that is the space the
+//! restricted problem is solved on, its equilibria balance the force along the rays
+//! (not the normal one), so `q = 0` is again an exact constrained stationary point
+//! and H_T its exact second-order model. For a near-spherical fluid d_i ≈ n_i.
+//!
 //! H_T keeps the vertex-block structure of the control-point Hessian with 1 or 3
 //! rows per vertex: its own upper-CSC pattern, analysed once per mesh and solid
 //! domain by [`SymmetricFactor::with_ordering`] (nested dissection on the vertices,
@@ -277,7 +283,8 @@ pub struct ReducedProblem {
     /// M-orthonormal constraint directions: M⁻¹C_Tᵀ (area, volume) and the rigid modes.
     pub constraints: Vec<Vec<f64>>,
     pub rigid_modes: usize,
-    /// Limit-surface normals at the vertices (the fluid coordinates' directions).
+    /// The fluid coordinates' directions at the vertices: the limit-surface normals,
+    /// or the rays of radial fluid motion (module doc).
     pub normals: Vec<Vector3<f64>>,
     /// B_f/R⁴: the unit of reduced eigenvalues.
     pub unit: f64,
@@ -311,6 +318,9 @@ pub struct Stability<'a> {
     /// The last [`Self::count_negative`]: its state, ε and count (a solve asks
     /// twice for its final state).
     last_count: Option<(State, f64, usize)>,
+    /// The fluid coordinates' rays for radial fluid motion (module doc); `None`:
+    /// the limit normals of each state.
+    rays: Option<Vec<Vector3<f64>>>,
 }
 
 impl<'a> Stability<'a> {
@@ -344,6 +354,7 @@ impl<'a> Stability<'a> {
             space,
             factorizations: 0,
             last_count: None,
+            rays: vesicle.fluid_rays(),
         })
     }
 
@@ -370,7 +381,10 @@ impl<'a> Stability<'a> {
         {
             return Err(StabilityError::Degenerate);
         }
-        let normals = limit_normals(v, &state.x);
+        let normals = match &self.rays {
+            Some(rays) => rays.clone(),
+            None => limit_normals(v, &state.x),
+        };
         let mut hessian = vec![0.0; self.space.row_idx().len()];
         self.space.restrict_hessian(
             v.assembler.pattern(),

@@ -17,6 +17,7 @@ pub mod patch;
 pub mod quadrature;
 pub mod refine;
 pub mod rules;
+pub mod sphere;
 pub mod surface;
 
 pub use box_spline::BasisJet;
