@@ -193,6 +193,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
     let composite_tbars: &[f64] = if full { &[1e-1, 1e-2, 1e-3] } else { &[1e-2] };
     crate::logger::install(crate::logger::raised(args.log, args.louder));
     let convergence_levels = convergence_levels(args.convergence_levels.as_deref())?;
+    let bias_free_levels = convergence_levels.clone();
     let convergence_figure = path
         .parent()
         .unwrap_or(std::path::Path::new(""))
@@ -257,6 +258,13 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         },
         Plan {
             full_only: true,
+            name: "bias-free",
+            run: Box::new(move || studies::bias_free(&bias_free_levels)),
+            title: "Bias-free fluid equilibria: radial fluid motion on Loop-spaced nets",
+            what: "Fluid prolate (v̄ = 0.8 from the aspect-1.5 ellipsoid, v̄ = 0.6 from aspect 2.2) and oblate (v̄ = 0.7 from aspect 0.6), minimizing Newton solver, on Loop-spaced sphere nets (`vesicle mesh icosphere --spacing loop`) of levels 3-5 (--convergence-levels for more), with `fluid_motion = radial` (fluid control points on fixed rays, no stabilization) and `stabilized` (the tangential penalty) side by side; errors against the axisymmetric reference (48 modes), the observed order between successive levels, the scale identity (exact for the radial problem), the tangential residual (for radial motion: the force across the rays, a discretization error), n_neg, iterations and wall time; then the radial prolate branch v̄ = 0.95 → 0.6 on level 4 with the control net's quality. Tolerances: the radial prolate at v̄ = 0.8 must converge monotonically with order ≥ 2 between every two levels and hold the scale identity to 1e-9 (method: module doc of src/studies/bias_free.rs).",
+        },
+        Plan {
+            full_only: true,
             name: "convergence",
             run: Box::new(move || studies::convergence(&convergence_levels, &convergence_figure)),
             title: "Error against run time: mesh convergence of Ē, γ̄ and P̄",
@@ -284,7 +292,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
             return Err(Error::Parameter {
                 field: "only",
                 value: name.clone(),
-                allowed: "sphere-geometry, quadrature, derivatives, fluid-branches, composite-states, fluid-traces, stiff-cases, convergence, inflation",
+                allowed: "sphere-geometry, quadrature, derivatives, fluid-branches, composite-states, fluid-traces, stiff-cases, bias-free, convergence, inflation",
             });
         }
     }

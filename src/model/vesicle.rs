@@ -114,7 +114,11 @@ pub fn flat_cap_start(sphere: &TriMesh, phi: f64) -> Result<(TriMesh, SolidDomai
 /// origin (1e-6 of the mesh's radius: closer, a ray's direction is round-off).
 fn check_rays(points: &[Vector3<f64>]) -> Result<()> {
     let radius = points.iter().map(|p| p.norm()).fold(0.0, f64::max);
-    match points.iter().position(|p| !(p.norm() > 1e-6 * radius)) {
+    // (A NaN norm fails the check too.)
+    let near = |p: &Vector3<f64>| {
+        p.norm().partial_cmp(&(1e-6 * radius)) != Some(std::cmp::Ordering::Greater)
+    };
+    match points.iter().position(near) {
         Some(vertex) => Err(ModelError::RayAtOrigin {
             vertex,
             distance: points[vertex].norm(),

@@ -2,12 +2,14 @@
 //! (`vesicle validate`). Each study returns a markdown section and whether its
 //! stated tolerances were met; the numbers are measured when the command runs.
 
+mod bias_free;
 mod composite;
 mod convergence;
 pub mod inflation;
 pub mod stiff;
 mod traces;
 
+pub use bias_free::bias_free;
 pub use composite::composite_states;
 pub use convergence::convergence;
 pub use inflation::inflation_study;
@@ -295,10 +297,28 @@ struct FluidState {
 /// v̄ ≈ 0.75 (a saddle the minimizer would leave for the prolate), so branches are
 /// followed as stationary points and their stability reported, not imposed.
 fn fluid_state(level: u32, aspect: f64, vbar: f64) -> Result<FluidState> {
-    let ell = icosphere(level)?.ellipsoid(aspect);
-    let vesicle = Vesicle::new(&ell, Parameters::default())?;
+    fluid_state_on(
+        icosphere(level)?,
+        Parameters::default(),
+        aspect,
+        vbar,
+        Mode::Stationary,
+    )
+}
+
+/// The fluid state at `vbar` on the unit-sphere net `sphere` stretched to the
+/// ellipsoid `aspect`, with `parameters`, solved in `mode`.
+fn fluid_state_on(
+    sphere: vesicle::mesh::TriMesh,
+    parameters: Parameters,
+    aspect: f64,
+    vbar: f64,
+    mode: Mode,
+) -> Result<FluidState> {
+    let ell = sphere.ellipsoid(aspect);
+    let vesicle = Vesicle::new(&ell, parameters)?;
     let settings = NewtonSettings {
-        mode: Mode::Stationary,
+        mode,
         ..NewtonSettings::default()
     };
     let mut solver = NewtonSolver::new(&vesicle, settings)?;
