@@ -9,7 +9,9 @@
 
 mod common;
 
-use common::cli::{fails_with, json, remove_run, scratch, vesicle};
+use common::cli::{arg, fails_with, json, remove_run, scratch, vesicle};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
 use vesicle::model::{FluidMotion, Parameters, State, Targets, Vesicle};
 use vesicle::solve::newton::{Equilibrium, EquilibriumKind, Mode, NewtonSettings, NewtonSolver};
 use vesicle::subdivision::sphere::loop_sphere;
@@ -209,11 +211,10 @@ fn a_radial_composite_converges_with_no_stabilization() {
     assert!(off_rays(&v, &eq.state.x) < 1e-13);
 }
 
-/// The command line: `--fluid-motion radial` is written to the run and reported;
-/// an unknown choice and a mesh point at the origin are refused naming the field.
-#[test]
-fn the_command_line_keeps_the_choice_and_refuses_bad_values() {
-    let mesh = scratch("radial-loop2.off");
+/// A level-2 Loop-spaced net written by the command line, and a radial solve on it at
+/// v̄ = 0.9 into the run `name` (its summary).
+fn radial_run(name: &str) -> (PathBuf, PathBuf, Value) {
+    let mesh = scratch(&format!("{name}.off"));
     let written = vesicle(&[
         "mesh",
         "icosphere",
@@ -222,60 +223,68 @@ fn the_command_line_keeps_the_choice_and_refuses_bad_values() {
         "--spacing",
         "loop",
         "-o",
-        mesh.to_str().unwrap(),
+        arg(&mesh),
         "--force",
     ]);
     assert!(written.status.success());
-    let run = scratch("radial-run.h5");
+    let run = scratch(&format!("{name}.h5"));
     remove_run(&run);
     let solved = json(&[
         "--json",
         "solve",
         "--mesh",
-        mesh.to_str().unwrap(),
+        arg(&mesh),
         "--vbar",
         "0.9",
         "--fluid-motion",
         "radial",
         "-o",
-        run.to_str().unwrap(),
+        arg(&run),
     ]);
-    assert_eq!(solved["equilibrium"], "radial", "{solved}");
-    assert_eq!(solved["stabilization_energy"], 0.0);
-    let again = json(&[
+    (mesh, run, solved)
+}
+
+/// `solve --init RUN --vbar VBAR` into a scratch run: the restart's summary.
+fn restarted(run: &Path, vbar: &str) -> Value {
+    json(&[
         "--json",
         "solve",
         "--init",
-        run.to_str().unwrap(),
+        arg(run),
         "--vbar",
-        "0.9",
+        vbar,
         "-o",
-        scratch("radial-again.h5").to_str().unwrap(),
+        arg(&scratch("radial-restart.h5")),
         "--force",
-    ]);
+    ])
+}
+
+/// The command line: `--fluid-motion radial` is written to the run and reported, a
+/// restart keeps it; an unknown choice and a restart that names the other one are
+/// refused naming the field.
+#[test]
+fn the_command_line_keeps_the_choice_and_refuses_bad_values() {
+    let (mesh, run, solved) = radial_run("radial-cli");
+    assert_eq!(solved["equilibrium"], "radial", "{solved}");
+    assert_eq!(solved["stabilization_energy"], 0.0);
+    let again = restarted(&run, "0.9");
     assert_eq!(again["equilibrium"], "radial", "{again}");
     assert_eq!(again["iterations"], 0, "{again}");
     fails_with(
-        &[
-            "solve",
-            "--mesh",
-            mesh.to_str().unwrap(),
-            "--fluid-motion",
-            "sideways",
-        ],
+        &["solve", "--mesh", arg(&mesh), "--fluid-motion", "sideways"],
         &["fluid_motion", "stabilized, radial"],
     );
     fails_with(
         &[
             "solve",
             "--init",
-            run.to_str().unwrap(),
+            arg(&run),
             "--vbar",
             "0.9",
             "--fluid-motion",
             "stabilized",
             "-o",
-            scratch("radial-mismatch.h5").to_str().unwrap(),
+            arg(&scratch("radial-mismatch.h5")),
             "--force",
         ],
         &["fluid_motion"],
@@ -283,62 +292,42 @@ fn the_command_line_keeps_the_choice_and_refuses_bad_values() {
     remove_run(&run);
 }
 
+/// Rays need every control point away from the origin: a net moved so that one
+/// point sits on it is refused, naming the field.
+#[test]
+fn a_net_through_the_origin_is_refused_for_radial_motion() {
+    let sphere = loop_sphere(1).unwrap();
+    let shift = sphere.vertices[0];
+    let moved = sphere.with_vertices(sphere.vertices.iter().map(|p| p - shift).collect());
+    let error = Vesicle::new(&moved, radial()).err().expect("refused");
+    assert!(
+        error.to_string().contains("fluid_motion = radial"),
+        "{error}"
+    );
+    assert!(Vesicle::new(&moved, Parameters::default()).is_ok());
+}
+
 /// A trace keeps the restriction: from a radial solve at v̄ = 0.9 (level 2) down to
 /// v̄ = 0.85, every state stays a radial equilibrium, and the last one restarts in 0
 /// iterations at its own v̄ (the trace's rays are the run's).
 #[test]
 fn a_radial_trace_stays_radial_and_its_states_restart_exactly() {
-    let mesh = scratch("radial-trace-loop2.off");
-    let written = vesicle(&[
-        "mesh",
-        "icosphere",
-        "--level",
-        "2",
-        "--spacing",
-        "loop",
-        "-o",
-        mesh.to_str().unwrap(),
-        "--force",
-    ]);
-    assert!(written.status.success());
-    let (run, traced) = (scratch("radial-start.h5"), scratch("radial-trace.h5"));
-    remove_run(&run);
+    let (_, run, _) = radial_run("radial-trace-start");
+    let traced = scratch("radial-trace.h5");
     remove_run(&traced);
-    json(&[
-        "--json",
-        "solve",
-        "--mesh",
-        mesh.to_str().unwrap(),
-        "--vbar",
-        "0.9",
-        "--fluid-motion",
-        "radial",
-        "-o",
-        run.to_str().unwrap(),
-    ]);
     let trace = json(&[
         "--json",
         "trace",
         "--from",
-        run.to_str().unwrap(),
+        arg(&run),
         "--vbar-end",
         "0.85",
         "-o",
-        traced.to_str().unwrap(),
+        arg(&traced),
     ]);
     assert!(trace["states"].as_u64().unwrap() >= 3, "{trace}");
     let last = trace["vbar_last"].as_f64().unwrap().to_string();
-    let again = json(&[
-        "--json",
-        "solve",
-        "--init",
-        traced.to_str().unwrap(),
-        "--vbar",
-        &last,
-        "-o",
-        scratch("radial-trace-again.h5").to_str().unwrap(),
-        "--force",
-    ]);
+    let again = restarted(&traced, &last);
     assert_eq!(again["equilibrium"], "radial", "{again}");
     assert_eq!(again["iterations"], 0, "{again}");
     remove_run(&run);

@@ -54,7 +54,6 @@ use crate::assembly::Assembly;
 use crate::energy::Order;
 use crate::model::{Energies, ModuliValues, State, Targets, Vesicle};
 use crate::numerics::linear::{symmetric_product, FactorError, Inertia, SymmetricFactor};
-use crate::numerics::ordering::Ordering;
 use crate::stability::reduced::ReducedSpace;
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -177,17 +176,10 @@ struct RadialSystem {
 impl RadialSystem {
     fn new(vesicle: &Vesicle, rays: Vec<Vector3<f64>>) -> Result<Self, FactorError> {
         let space = ReducedSpace::new(vesicle);
-        let n = space.dim();
-        let factor = SymmetricFactor::with_ordering(
-            n,
-            space.col_ptr().to_vec(),
-            space.row_idx().to_vec(),
-            space.vertex_offsets(),
-            Ordering::Automatic,
-        )?;
+        let factor = space.symmetric_factor()?;
         Ok(RadialSystem {
             rays,
-            diagonal: (0..n).map(|j| space.col_ptr()[j + 1] - 1).collect(),
+            diagonal: space.diagonal_positions(),
             values: vec![0.0; space.row_idx().len()],
             space,
             factor,

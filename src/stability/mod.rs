@@ -144,7 +144,6 @@ use crate::energy::Order;
 use crate::model::Vesicle;
 use crate::model::{limit_normals, lumped_areas, State};
 use crate::numerics::linear::{symmetric_product, FactorError, LinearSolverStats, SymmetricFactor};
-use crate::numerics::ordering::Ordering;
 use crate::numerics::random::SplitMix;
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 use std::time::Instant;
@@ -334,15 +333,8 @@ impl<'a> Stability<'a> {
         settings: StabilitySettings,
     ) -> Result<Self, FactorError> {
         let space = ReducedSpace::new(vesicle);
-        let n = space.dim();
-        let factor = SymmetricFactor::with_ordering(
-            n,
-            space.col_ptr().to_vec(),
-            space.row_idx().to_vec(),
-            space.vertex_offsets(),
-            Ordering::Automatic,
-        )?;
-        let diagonal = (0..n).map(|j| space.col_ptr()[j + 1] - 1).collect();
+        let factor = space.symmetric_factor()?;
+        let diagonal = space.diagonal_positions();
         Ok(Stability {
             vesicle,
             settings,

@@ -18,6 +18,8 @@
 
 use crate::assembly::HessianPattern;
 use crate::model::Vesicle;
+use crate::numerics::linear::{FactorError, SymmetricFactor};
+use crate::numerics::ordering::Ordering;
 use nalgebra::{Matrix3, Vector3};
 
 /// The map T between reduced and full (control-point) coordinates, and the reduced
@@ -95,6 +97,23 @@ impl ReducedSpace {
 
     pub fn row_idx(&self) -> &[usize] {
         &self.row_idx
+    }
+
+    /// The symbolic LDLᵀ analysis of the reduced pattern (the automatic ordering on
+    /// the vertices, each vertex's coordinates one node).
+    pub fn symmetric_factor(&self) -> Result<SymmetricFactor, FactorError> {
+        SymmetricFactor::with_ordering(
+            self.dim(),
+            self.col_ptr.clone(),
+            self.row_idx.clone(),
+            &self.offset,
+            Ordering::Automatic,
+        )
+    }
+
+    /// The value position of each reduced diagonal entry (last in its column).
+    pub fn diagonal_positions(&self) -> Vec<usize> {
+        (0..self.dim()).map(|j| self.col_ptr[j + 1] - 1).collect()
     }
 
     /// Whether vertex v carries all three displacement components.
