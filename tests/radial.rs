@@ -333,3 +333,28 @@ fn a_radial_trace_stays_radial_and_its_states_restart_exactly() {
     remove_run(&run);
     remove_run(&traced);
 }
+
+/// A composite's pressure does not depend on the path either: Φ = 0.15, t̄ = 0.1 on
+/// the level-2 net at v̄ = 0.95, from the flat cap directly and from the equilibrium
+/// at v̄ = 0.93: measured 5.7e-11 apart (absolute, the solves' tolerance), asserted
+/// below 1e-9 (the level-3 t̄ = 1e-2 composite measured 3.4e-13 from v̄ = 0.93 and
+/// 5.5e-13 from 0.96 on the command line, validation/NEWTON.md).
+#[test]
+fn a_radial_composite_has_the_same_pressure_by_any_path() {
+    let p = Parameters {
+        solid_fraction: Some(0.15),
+        tbar: 0.1,
+        ..radial()
+    };
+    let v = Vesicle::new(&loop_sphere(2).unwrap(), p).unwrap();
+    let at = |vbar: f64| Targets::at(&v, vbar);
+    let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
+    let flat = solver.start_at(&v.mesh.vertices);
+    let direct = solver.solve(flat.clone(), at(0.95)).unwrap();
+    let below = solver.solve(flat, at(0.93)).unwrap();
+    let via = solver.solve(below.state, at(0.95)).unwrap();
+    let pressure = |eq: &Equilibrium| v.reduced.pressure(eq.state.pressure);
+    let d = (pressure(&via) - pressure(&direct)).abs();
+    println!("P̄ {} against {}: {d:e}", pressure(&via), pressure(&direct));
+    assert!(d < 1e-9, "{d:e}");
+}
