@@ -16,6 +16,7 @@
 //! tbar = 1e-2
 //! beta = 1.0
 //! poisson = 0.333
+//! fluid_motion = "stabilized"  # or "radial" (module doc of crate::model)
 //!
 //! [newton]
 //! tolerance = 1e-10
