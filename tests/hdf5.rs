@@ -10,7 +10,7 @@ use nalgebra::Vector3;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
+use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, Instant};
 use vesicle::io::run_file::{
     xdmf_path, Array, RunFile, RunFileError, RunHeader, RunMesh, RunWriter, Scalar, StateRecord,
@@ -20,6 +20,17 @@ use vesicle::io::IoError;
 use vesicle::model::State;
 use vesicle::model::{Parameters, SurfaceSampler, Vesicle};
 use vesicle::solve::newton::Anchor;
+
+/// Held by every test of this file for its whole run. The HDF5 library opens files
+/// without close-on-exec, so a child process (a sweep, a Python reader) spawned by one
+/// test inherits the descriptors another test's thread has open at that moment, with
+/// their file locks, and keeps them until it exits: a later open for appending then
+/// fails with "unable to lock file" (seen once in CI). Serializing the tests of this
+/// binary removes the race; other test binaries run in their own processes.
+fn serial() -> MutexGuard<'static, ()> {
+    static SERIAL: Mutex<()> = Mutex::new(());
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// A fresh directory for one test.
 fn scratch_dir(name: &str) -> PathBuf {
@@ -128,6 +139,7 @@ fn write_round_trip(dir: &Path) -> (PathBuf, RunHeader, RunMesh, State, Vec<Stat
 
 #[test]
 fn run_file_round_trip_is_bitwise() {
+    let _serial = serial();
     let dir = scratch_dir("round-trip");
     let (path, header, mesh, start, records) = write_round_trip(&dir);
     let run = RunFile::open(&path).unwrap();
@@ -401,6 +413,7 @@ fn same_states(a: &RunFile, b: &RunFile, n: usize) {
 
 #[test]
 fn a_killed_sweep_keeps_its_states_and_resumes_to_the_same_bits() {
+    let _serial = serial();
     let dir = scratch_dir("sigkill");
     let mesh = reference().join("ico2.off");
     let path = dir.join("run.h5");
@@ -465,6 +478,7 @@ fn a_killed_sweep_keeps_its_states_and_resumes_to_the_same_bits() {
 
 #[test]
 fn a_restart_from_a_stored_state_converges_at_once_to_the_same_state() {
+    let _serial = serial();
     let dir = scratch_dir("restart");
     let reference_path = reference().join("ref.h5");
     let reference_run = RunFile::open(&reference_path).unwrap();
@@ -512,6 +526,7 @@ fn a_restart_from_a_stored_state_converges_at_once_to_the_same_state() {
 
 #[test]
 fn bad_run_files_and_outputs_are_reported() {
+    let _serial = serial();
     let dir = scratch_dir("bad");
     let reference_path = reference().join("ref.h5");
     let r = arg(&reference_path);
@@ -623,6 +638,7 @@ fn bad_run_files_and_outputs_are_reported() {
 
 #[test]
 fn the_membrane_rule_is_stored_and_older_files_read_as_full() {
+    let _serial = serial();
     use hdf5_metno as h5;
     use vesicle::model::MembraneQuadrature;
     let dir = scratch_dir("membrane-rule");
@@ -749,6 +765,7 @@ fn check_described(path: &Path) -> (usize, usize) {
 
 #[test]
 fn every_dataset_and_attribute_says_its_units_and_meaning() {
+    let _serial = serial();
     let dir = scratch_dir("described");
     let (path, _, _, _, records) = write_round_trip(&dir);
     let (datasets, attrs) = check_described(&path);
@@ -800,6 +817,7 @@ fn every_dataset_and_attribute_says_its_units_and_meaning() {
 
 #[test]
 fn surface_points_begin_with_the_limit_points_to_rounding() {
+    let _serial = serial();
     let dir = scratch_dir("limit-points");
     let (path, ..) = write_round_trip(&dir);
     let run = RunFile::open(&path).unwrap();
@@ -830,6 +848,7 @@ fn surface_points_begin_with_the_limit_points_to_rounding() {
 
 #[test]
 fn format_1_files_are_read_and_said_so() {
+    let _serial = serial();
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let old = data.join("solve-format1.h5");
     let run = RunFile::open(&old).unwrap();
@@ -926,6 +945,7 @@ fn hexes(v: &Value) -> Vec<f64> {
 
 #[test]
 fn the_sidecar_reads_right_in_meshio_and_paraview() {
+    let _serial = serial();
     let dir = scratch_dir("readers");
     let (path, _, _, _, records) = write_round_trip(&dir);
     let xdmf = xdmf_path(&path);
@@ -1098,6 +1118,7 @@ fn short_trace(dir: &Path) -> PathBuf {
 
 #[test]
 fn a_trace_keeps_its_settings_arclength_and_where_it_started() {
+    let _serial = serial();
     let base = scratch_dir("provenance");
     let dir1 = base.join("one");
     std::fs::create_dir_all(&dir1).unwrap();
@@ -1223,6 +1244,7 @@ fn a_trace_keeps_its_settings_arclength_and_where_it_started() {
 
 #[test]
 fn reports_summarize_long_series_and_plots_say_what_they_drop() {
+    let _serial = serial();
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let dir = scratch_dir("reports");
     let init = format!("{}:0", arg(&data.join("solve-format1.h5")));
