@@ -185,17 +185,22 @@ fn the_radial_oblate_near_the_sphere_has_its_unstable_pair() {
     assert_eq!(eq.n_neg, 2, "{:?}", eq.last);
 }
 
-/// A composite (Φ = 0.15, t̄ = 0.1) from its flat cap on the level-2 net: the solid's
-/// vertices move freely, the fluid's along their rays; converged with the whole
-/// residual (solid vertices included) below the tolerance and no stabilization.
-#[test]
-fn a_radial_composite_converges_with_no_stabilization() {
+/// A radial composite, Φ = 0.15 and t̄ = 0.1, on the level-2 net (its flat-cap start).
+fn composite() -> Vesicle {
     let p = Parameters {
         solid_fraction: Some(0.15),
         tbar: 0.1,
         ..radial()
     };
-    let v = Vesicle::new(&loop_sphere(2).unwrap(), p).unwrap();
+    Vesicle::new(&loop_sphere(2).unwrap(), p).unwrap()
+}
+
+/// A composite (Φ = 0.15, t̄ = 0.1) from its flat cap on the level-2 net: the solid's
+/// vertices move freely, the fluid's along their rays; converged with the whole
+/// residual (solid vertices included) below the tolerance and no stabilization.
+#[test]
+fn a_radial_composite_converges_with_no_stabilization() {
+    let v = composite();
     let g = SurfaceIntegrals::of(&v.surface, &v.mesh.vertices).unwrap();
     let targets = Targets {
         fluid_area: v.fluid_area_target,
@@ -341,12 +346,7 @@ fn a_radial_trace_stays_radial_and_its_states_restart_exactly() {
 /// 5.5e-13 from 0.96 on the command line, validation/NEWTON.md).
 #[test]
 fn a_radial_composite_has_the_same_pressure_by_any_path() {
-    let p = Parameters {
-        solid_fraction: Some(0.15),
-        tbar: 0.1,
-        ..radial()
-    };
-    let v = Vesicle::new(&loop_sphere(2).unwrap(), p).unwrap();
+    let v = composite();
     let at = |vbar: f64| Targets::at(&v, vbar);
     let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
     let flat = solver.start_at(&v.mesh.vertices);
