@@ -87,7 +87,7 @@ fn off_rays(v: &Vesicle, x: &[nalgebra::Vector3<f64>]) -> f64 {
 }
 
 /// Measured (levels 2 and 3, prolate v̄ = 0.8, plain Newton): scale identity 9.5e-14
-/// and 3.6e-12, off the rays ~1e-16; asserted at 1e-10 and 1e-13.
+/// and 3.6e-12, off the rays 2.8e-16 and 4.2e-16; asserted at 1e-10 and 1e-13.
 #[test]
 fn a_radial_prolate_is_an_equilibrium_with_no_stabilization_and_the_exact_scale_identity() {
     let tolerance = NewtonSettings::default().tolerance;
@@ -100,9 +100,9 @@ fn a_radial_prolate_is_an_equilibrium_with_no_stabilization_and_the_exact_scale_
         assert_eq!(eq.stabilization_energy, 0.0);
         assert_eq!(eq.anchor_levels, 1);
         let identity = scale_identity(&v, &eq);
-        println!("level {level}: scale identity {identity:e}");
-        assert!(identity < 1e-10, "level {level}: {identity:e}");
         let off = off_rays(&v, &eq.state.x);
+        println!("level {level}: scale identity {identity:e}, off the rays {off:e}");
+        assert!(identity < 1e-10, "level {level}: {identity:e}");
         assert!(off < 1e-13, "level {level}: off the rays by {off:e}");
         // The force across the rays is what the restriction carries: a
         // discretization error, not zero (7.4e-3 on level 3).
