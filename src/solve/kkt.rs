@@ -707,16 +707,16 @@ impl<'a> KktSystem<'a> {
     /// rays for radial fluid motion, module doc).
     pub fn hessian_product(&self, v: &[f64], out: &mut [f64]) {
         let pattern = self.vesicle.assembler.pattern();
-        let mut pv = v.to_vec();
-        self.project(&mut pv);
-        symmetric_product(
-            pattern.col_ptr(),
-            pattern.row_idx(),
-            &self.hessian,
-            &pv,
-            out,
-        );
-        self.project(out);
+        let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+        match &self.radial {
+            Some(r) => {
+                let mut pv = v.to_vec();
+                r.project(&mut pv);
+                symmetric_product(col_ptr, row_idx, &self.hessian, &pv, out);
+                r.project(out);
+            }
+            None => symmetric_product(col_ptr, row_idx, &self.hessian, v, out),
+        }
     }
 
     /// `out = [K Cᵀ; C 0] v` with the loaded K and C.
@@ -728,15 +728,22 @@ impl<'a> KktSystem<'a> {
             &self.ws.gradients[i.volume],
         );
         self.hessian_product(&v[..n], &mut out[..n]);
-        let mut c = [ca.clone(), cv.clone()];
-        for g in &mut c {
-            self.project(g);
-        }
+        // The constraint rows of the restricted system are C T Tᵀ (module doc).
+        let projected: Option<[Vec<f64>; 2]> = self.radial.as_ref().map(|r| {
+            [ca.clone(), cv.clone()].map(|mut g| {
+                r.project(&mut g);
+                g
+            })
+        });
+        let (ca, cv) = match &projected {
+            Some([a, b]) => (a.as_slice(), b.as_slice()),
+            None => (ca.as_slice(), cv.as_slice()),
+        };
         for q in 0..n {
-            out[q] += c[0][q] * v[n] + c[1][q] * v[n + 1];
+            out[q] += ca[q] * v[n] + cv[q] * v[n + 1];
         }
-        out[n] = dot(&c[0], &v[..n]);
-        out[n + 1] = dot(&c[1], &v[..n]);
+        out[n] = dot(ca, &v[..n]);
+        out[n + 1] = dot(cv, &v[..n]);
     }
 
     /// Puts `x` back on A_f = A_f0, V = V0 by Gauss–Newton along the constraint
