@@ -182,11 +182,6 @@ impl Stabilization {
         }
     }
 
-    /// The fluid's rays if its control points move radially (module doc).
-    pub fn rays(&self) -> Option<&[Vector3<f64>]> {
-        self.rays.as_deref()
-    }
-
     /// S(X).
     pub fn energy(&self, x: &[Vector3<f64>]) -> f64 {
         let tangential: f64 = (0..x.len())
