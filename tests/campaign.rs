@@ -242,10 +242,11 @@ fn a_local_campaign_killed_mid_run_completes_on_a_rerun_and_collects_into_a_phas
         for (k, (a, b)) in bits.iter().zip(&now).enumerate() {
             assert!(a == b, "{}: state {k} changed on the rerun", run.display());
         }
+        // The trace lands on its end (v̄ of the volume: to the corrector's tolerance).
         let vbar = r.branch_column("vbar").unwrap();
         assert!(
-            *vbar.last().unwrap() <= 0.9,
-            "{} reaches its end",
+            (vbar.last().unwrap() - 0.9).abs() < 1e-9,
+            "{} reaches its end: {vbar:?}",
             run.display()
         );
     }

@@ -76,6 +76,50 @@ fn fold_is_located_and_passed() {
     }
 }
 
+/// With `land_on_bounds` the trace through the fold of u² + λ = 0 ends on the bound
+/// λ = −1 itself, on the curve (u = 1 to the corrector's tolerance), after the same
+/// fold; without it, one step past the bound (the test above).
+#[test]
+fn a_trace_that_lands_ends_on_its_bound() {
+    let mut problem = Dense::new(Fold);
+    let t = trace(
+        &mut problem,
+        Settings {
+            lambda_min: -1.0,
+            land_on_bounds: true,
+            ..settings()
+        },
+        &[-1.0],
+        -1.0,
+    );
+    assert_eq!(t.folds.len(), 1, "{:?}", t.folds);
+    assert_eq!(t.stop, StopReason::ParameterBound);
+    let (last, u_last) = (t.states.last().unwrap(), t.solutions.last().unwrap()[0]);
+    // The landing step is corrected at fixed λ: exactly the bound.
+    assert_eq!(last.lambda, -1.0);
+    // Measured |u − 1| = 0 to print precision (the corrector's tolerance is 1e-10 on
+    // |G| = |u² + λ|, so |u − 1| ≤ 5e-11).
+    assert!((u_last - 1.0).abs() < 5e-11, "u = {u_last}");
+    // The ordinary trace takes the same steps and replaces only the last one, which
+    // ends past the bound (here the state before it is at λ = −0.99976, 2.4e-4 short).
+    let mut ordinary = Dense::new(Fold);
+    let o = trace(
+        &mut ordinary,
+        Settings {
+            lambda_min: -1.0,
+            ..settings()
+        },
+        &[-1.0],
+        -1.0,
+    );
+    assert_eq!(o.states.len(), t.states.len());
+    let n = t.states.len() - 1;
+    for (a, b) in t.states[..n].iter().zip(&o.states[..n]) {
+        assert_eq!(a.lambda, b.lambda);
+    }
+    assert!(o.states[n].lambda < -1.0 && t.states[n - 1].lambda > -1.0);
+}
+
 /// The engine does not care what λ is: a parameter p continued in λ = ln p, whose
 /// G_λ = p varies along the branch, folds where the closed form says.
 #[test]

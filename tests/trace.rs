@@ -57,10 +57,11 @@ fn prolate_trace_from_097_to_085_agrees_with_direct_solves() {
         assert!(r < 1e-9, "every accepted state is converged: residual {r}");
     }
     // No fold on this branch: v̄ (of the state's volume) decreases monotonically from
-    // the start to past the end.
+    // the start to the end, on which the last step lands (the volume constraint holds
+    // to the corrector's tolerance).
     assert!((vbar[0] - 0.97).abs() < 1e-9, "{vbar:?}");
     assert!(vbar.windows(2).all(|w| w[1] < w[0]), "{vbar:?}");
-    assert!(*vbar.last().unwrap() < 0.85, "{vbar:?}");
+    assert!((vbar.last().unwrap() - 0.85).abs() < 1e-9, "{vbar:?}");
     // The prolate is stable here.
     assert!(file
         .branch_column("n_neg")
@@ -298,7 +299,7 @@ fn trace_resumes_from_its_last_state() {
     assert_eq!(vbar.len(), number(&resumed, "states") as usize);
     assert!(vbar.len() > 2, "{vbar:?}");
     assert!(vbar.windows(2).all(|w| w[1] < w[0]), "{vbar:?}");
-    assert!(*vbar.last().unwrap() < 0.88);
+    assert!((vbar.last().unwrap() - 0.88).abs() < 1e-9, "{vbar:?}");
     // The resumed states lie on the same branch: against a solve at the last v̄
     // warm-started from the state before it.
     let k = vbar.len() - 1;

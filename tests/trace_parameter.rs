@@ -147,7 +147,9 @@ fn composite_traced_down_a_decade_in_log_tbar_and_resumed() {
         iterations.iter().all(|&i| i <= MAX_TBAR_ITERATIONS),
         "{iterations:?}"
     );
-    assert!(number(&summary, "parameter_last") <= 1e-2, "{summary}");
+    // The last step lands on the end: t̄ = exp(ln 1e-2), within two ulps of 1e-2.
+    let landed = number(&summary, "parameter_last");
+    assert!((landed - 1e-2).abs() <= 1e-15 * 1e-2, "{summary}");
 
     let file = RunFile::open(&run).unwrap();
     assert_eq!(file.continued().unwrap(), (Parameter::Tbar, true));
@@ -191,11 +193,17 @@ fn composite_traced_down_a_decade_in_log_tbar_and_resumed() {
         "{restart}"
     );
 
-    // Cut short: the trace to t̄ = 3e-2 stops at the first state beyond it.
+    assert_eq!(tbar[last], landed);
+    // Cut short after the steps that reach t̄ < 3e-2 (a trace ended by --steps does
+    // not land), it has the uninterrupted trace's first states.
     let cut = scratch("param-tbar-cut.h5");
-    let part = json(&tbar_trace_args(&mesh, &cut, "3e-2"));
-    let k = number(&part, "states") as usize - 1;
-    assert!(k >= 2 && k + 2 <= last, "{part}");
+    let k = tbar.iter().position(|&t| t < 3e-2).unwrap();
+    assert!(k >= 2 && k + 2 <= last, "{tbar:?}");
+    let steps = k.to_string();
+    let mut cut_args = tbar_trace_args(&mesh, &cut, "1e-2");
+    cut_args.extend(["--steps", &steps]);
+    let part = json(&cut_args);
+    assert_eq!(number(&part, "states") as usize - 1, k, "{part}");
     assert_eq!(number(&part, "parameter_last"), tbar[k], "{part}");
     // Resumed with the step length the uninterrupted trace had there (its arclength
     // column), it takes the same steps: a resume restarts at --ds.
@@ -335,10 +343,15 @@ fn fluid_prolate_traced_in_spontaneous_curvature_to_a_branch_point_and_switched(
     // Its energy is measured at its own c̄0, between its neighbours'.
     let k = record.scalars.state_before;
     assert!(energy[k] < record.scalars.energy && record.scalars.energy < energy[k + 1]);
-    // The prolate is axisymmetric along the whole trace (measured ≤ 4.7e-14).
-    for k in 0..file.n_states() {
+    // The prolate is axisymmetric along the whole trace: measured ≤ 4.7e-14 on the
+    // arclength-corrected states, 1.1e-12 on the last one, landed on c̄0 = 1.5 by a
+    // fixed-c̄0 correction past the branch point (the unstable pair amplifies
+    // round-off there).
+    let last = file.n_states() - 1;
+    for k in 0..=last {
         let a = transverse_asymmetry(&file.state(k).unwrap().state.x);
-        assert!(a < 5e-13, "state {k}: {a:e}");
+        let bound = if k == last { 1e-11 } else { 5e-13 };
+        assert!(a < bound, "state {k} of {last}: {a:e}");
     }
     drop(file);
 

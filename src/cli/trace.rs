@@ -8,9 +8,11 @@
 //! `--scene`, `--init`, one `--vbar` as the start), plus `--from RUN.h5[:STATE]` (the
 //! same as `--init RUN.h5[:STATE]`: the stored state and its stabilization, an exact
 //! restart, and the start v̄ is the stored state's). The start is converged by the
-//! ordinary solver at its v̄ and then traced towards `--vbar-end` (the trace stops at
-//! the first state beyond it; the last state therefore lies slightly past it) or for
-//! `--steps` accepted steps. Step lengths `--ds`, `--ds-min`, `--ds-max` are in the
+//! ordinary solver at its v̄ and then traced towards `--vbar-end` (the step that would
+//! pass it is shortened to end on it and corrected at fixed v̄, so the last state is
+//! at `--vbar-end` itself; should that landing step be rejected, the trace goes on
+//! with ordinary steps and stops at the first state beyond it) or for `--steps`
+//! accepted steps. Step lengths `--ds`, `--ds-min`, `--ds-max` are in the
 //! problem's scaled arclength (≈ RMS displacement in units of R, plus δλ).
 //!
 //! - **Other parameters**: `--parameter tbar|beta|nu|spontaneous-curvature --end VALUE
@@ -421,6 +423,8 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         (Some(end), Sign::Plus) => settings.lambda_max = end,
         (None, _) => {}
     }
+    // The last state is the one asked for, at the end itself (module doc).
+    settings.land_on_bounds = end.is_some();
     let mut writer = if resuming {
         RunWriter::append(out)?
     } else {

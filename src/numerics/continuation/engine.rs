@@ -19,6 +19,17 @@
 //! can grow; a large turn means the curve bends and the step should shrink before
 //! the angle test has to reject one.
 //!
+//! # Landing on a bound
+//! With `land_on_bounds`, a step whose predictor would pass a finite bound λ_b of
+//! `[lambda_min, lambda_max]` is shortened to Δs_b = (λ_b − λ₀)/t₀,λ, so that the
+//! predictor lies on λ = λ_b, and corrected on the hyperplane λ = λ_b instead of the
+//! arclength one: the last state is the equilibrium at the bound itself (a trace in
+//! t̄ asked to end at 1e-2 ends at t̄ = 1e-2, not one step past it). The landing step
+//! passes the angle test like any other; its correction is not compared with Δs_b
+//! (which may be tiny); a re-correction after the problem changed keeps it at
+//! λ = λ_b too. If it is rejected, the trace takes ordinary steps from there on and
+//! ends past the bound, as without landing.
+//!
 //! # Order of work after an accepted step
 //!
 //! tangent and inertia at the new state (with the problem as it was during the
@@ -262,6 +273,54 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
         self.step_along(x0, t0, arclength0, ds, &[])
     }
 
+    /// The bound that a step of length `ds` from `current` would pass, and the
+    /// step length that ends on it (module doc, "Landing on a bound").
+    fn landing(&self, current: &Node, ds: f64) -> Option<(f64, f64)> {
+        let s = &self.settings;
+        let (lambda, rate) = (current.x.lambda, current.t.lambda);
+        let predicted = lambda + ds * rate;
+        let bound = if rate > 0.0 && predicted > s.lambda_max && lambda < s.lambda_max {
+            s.lambda_max
+        } else if rate < 0.0 && predicted < s.lambda_min && lambda > s.lambda_min {
+            s.lambda_min
+        } else {
+            return None;
+        };
+        Some((bound, (bound - lambda) / rate))
+    }
+
+    /// A step of length `ds` from (x₀, t₀) corrected at λ = `bound`.
+    fn land(
+        &mut self,
+        x0: &Extended,
+        t0: &Extended,
+        arclength0: f64,
+        (bound, ds): (f64, f64),
+    ) -> std::result::Result<(Node, Correction, f64), Rejection> {
+        let mut x = x0.clone();
+        x.add_scaled(ds, t0);
+        // Exactly on the bound, whatever the rounding of λ₀ + Δs t₀,λ.
+        x.lambda = bound;
+        let plane = Hyperplane::fixed_parameter(x.u.len(), bound);
+        let correction = self.curve.correct(&mut x, &plane)?;
+        let (t, inertia) = self.curve.tangent(&x, Orientation::Along(t0))?;
+        let angle = self.curve.scaling.angle(t0, &t);
+        if angle > self.settings.max_angle {
+            return Err(Rejection::Angle {
+                angle,
+                max_angle: self.settings.max_angle,
+            });
+        }
+        let inertia = self.stability_of(&x, inertia)?;
+        let node = Node {
+            x,
+            t,
+            inertia,
+            arclength: arclength0 + ds,
+        };
+        Ok((node, correction, angle))
+    }
+
     /// [`Self::step`], with the correction's length measured without its components
     /// along the W-orthonormal directions `free` (at a branch point:
     /// [`free_directions`]) and, when there are such directions, no limit on the
@@ -330,13 +389,20 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
         )?;
         // Whether the step being tried was shortened by a rejection.
         let mut shortened = false;
+        // A rejected landing is not tried again (module doc).
+        let mut may_land = settings.land_on_bounds;
         loop {
             if let Some(stop) = self.stop_reason(&current, &trace) {
                 trace.stop = stop;
                 break;
             }
             let step = trace.accepted_steps + 1;
-            let flow = match self.step(&current.x, &current.t, current.arclength, ds) {
+            let landing = self.landing(&current, ds).filter(|_| may_land);
+            let attempt = match landing {
+                Some(landing) => self.land(&current.x, &current.t, current.arclength, landing),
+                None => self.step(&current.x, &current.t, current.arclength, ds),
+            };
+            let flow = match attempt {
                 Ok((mut next, correction, angle)) => {
                     let detected =
                         special_points(&mut self.curve, &current, &next, &settings, step);
@@ -365,6 +431,7 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
                     flow
                 }
                 Err(rejection) => {
+                    may_land &= landing.is_none();
                     trace.rejected_steps += 1;
                     trace.rejections.push(RejectedStep {
                         from_step: step - 1,
@@ -423,7 +490,10 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
     fn stop_reason(&self, current: &Node, trace: &Trace) -> Option<StopReason> {
         let s = &self.settings;
         let (lambda, rate) = (current.x.lambda, current.t.lambda);
-        if (lambda < s.lambda_min && rate < 0.0) || (lambda > s.lambda_max && rate > 0.0) {
+        // A landed state is on the bound (equality), an overshooting one past it.
+        let at_min = lambda < s.lambda_min || (s.land_on_bounds && lambda == s.lambda_min);
+        let at_max = lambda > s.lambda_max || (s.land_on_bounds && lambda == s.lambda_max);
+        if (at_min && rate < 0.0) || (at_max && rate > 0.0) {
             Some(StopReason::ParameterBound)
         } else if current.arclength >= s.max_arclength {
             Some(StopReason::MaxArclength)
@@ -502,7 +572,14 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
                 lambda: node.x.lambda,
                 rejection,
             };
-            let plane = Hyperplane::arclength(&self.curve.scaling, &node.x, &node.t, 0.0);
+            // A landed state stays on its bound (module doc).
+            let s = &self.settings;
+            let lambda = node.x.lambda;
+            let plane = match s.land_on_bounds && (lambda == s.lambda_min || lambda == s.lambda_max)
+            {
+                true => Hyperplane::fixed_parameter(node.x.u.len(), lambda),
+                false => Hyperplane::arclength(&self.curve.scaling, &node.x, &node.t, 0.0),
+            };
             let mut x = node.x.clone();
             self.curve.correct(&mut x, &plane).map_err(recorrection)?;
             let (t, inertia) = self

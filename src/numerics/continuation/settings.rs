@@ -31,9 +31,13 @@ pub struct Settings {
     pub refinement_steps: usize,
     pub max_steps: usize,
     /// The trace ends at the first state outside `[lambda_min, lambda_max]` that
-    /// moves away from the range.
+    /// moves away from the range (or, with `land_on_bounds`, on the bound itself).
     pub lambda_min: f64,
     pub lambda_max: f64,
+    /// End a trace that reaches a finite bound exactly on it: the step whose
+    /// predictor would pass the bound is shortened to end there and corrected at
+    /// fixed λ (engine module doc).
+    pub land_on_bounds: bool,
     pub max_arclength: f64,
     pub detect_folds: bool,
     pub detect_branch_points: bool,
@@ -92,6 +96,7 @@ impl Default for Settings {
             max_steps: 1000,
             lambda_min: f64::NEG_INFINITY,
             lambda_max: f64::INFINITY,
+            land_on_bounds: false,
             max_arclength: f64::INFINITY,
             detect_folds: true,
             detect_branch_points: true,
