@@ -609,6 +609,49 @@ fn a_solve_that_does_not_converge_is_an_error() {
     );
 }
 
+/// A composite whose smallest stabilization level fails to converge (Φ = 0.15,
+/// t̄ = 1e-2 on level 3 with 30 iterations per level: the first levels converge, the
+/// last does not, measured 102 iterations in 13 s on one thread) has found no
+/// equilibrium of the problem asked for: exit code 3, the report printed with
+/// `converged` false and the failure named, the state not stored and the run file
+/// left incomplete for --resume.
+#[test]
+fn a_solve_whose_stabilization_stays_is_not_an_equilibrium() {
+    let run = scratch("incomplete-stabilization.h5");
+    common::cli::remove_run(&run);
+    let out = vesicle(&[
+        "--json",
+        "solve",
+        "--mesh",
+        "meshes/icosphere-3.off",
+        "--solid-fraction",
+        "0.15",
+        "--tbar",
+        "1e-2",
+        "--vbar",
+        "0.95",
+        "--max-iterations",
+        "30",
+        "-o",
+        arg(&run),
+    ]);
+    let (text, err) = (stdout(&out), stderr(&out));
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("not an equilibrium") && err.contains("--fluid-motion radial"),
+        "{err}"
+    );
+    let report: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(report["converged"], false, "{report}");
+    assert_eq!(report["equilibrium"], "stabilized-incomplete", "{report}");
+    assert!(report["smaller_theta_failure"].is_string(), "{report}");
+    assert!(report["state"].is_null(), "{report}");
+    let file = vesicle::io::run_file::RunFile::open(&run).unwrap();
+    assert_eq!(file.n_states(), 0);
+    assert!(!file.is_complete());
+    drop(file);
+    common::cli::remove_run(&run);
+}
 /// A scene file in a scratch folder whose mesh path is relative to the scene.
 fn scene(name: &str, body: &str) -> PathBuf {
     let dir = scratch(name);

@@ -182,7 +182,8 @@ fn compare_refuses_different_vesicles_and_bad_files() {
     let composite = solve(
         &mesh,
         "0.95",
-        &["--solid-fraction", "0.1"],
+        // Radial: the stabilized solve's smallest level does not converge here.
+        &["--solid-fraction", "0.1", "--fluid-motion", "radial"],
         "compare-composite.h5",
     );
     let (f, c, s) = (arg(&fluid), arg(&curved), arg(&composite));

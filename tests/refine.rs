@@ -87,7 +87,11 @@ fn a_refined_fluid_is_the_same_fluid() {
 fn solve_refines_a_stored_state_and_the_refined_run_restarts_exactly() {
     let mesh = scratch("refine-icosphere-2.off");
     write_icosphere(2, &mesh);
-    let physics = ["--solid-fraction", "0.15", "--tbar", "0.05"];
+    // At t̄ = 0.1 both stabilized solves complete their schedule (measured 223 and 23
+    // iterations, `stabilized`); at t̄ = 0.05 the coarse one's smallest level fails
+    // (not an equilibrium, exit code 3), and radial fluid motion does not yet survive
+    // a refinement (validation/COMPOSITE_NETS.md).
+    let physics = ["--solid-fraction", "0.15", "--tbar", "0.1"];
     let coarse = solved(
         "refine-coarse.h5",
         &[

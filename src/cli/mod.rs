@@ -44,6 +44,9 @@ use vesicle::subdivision::TriangleRule;
 
 /// Exit code of every failure: clap uses 2 for usage errors, and a wrong value is one.
 const FAILURE: u8 = 2;
+/// Exit code of a solve that stopped at a state which is not an equilibrium of the
+/// physical energy (its report is printed, marked `converged: false`).
+const NOT_AN_EQUILIBRIUM: u8 = 3;
 
 /// Shapes and energies of lipid vesicles carrying a solid domain, discretized with C1
 /// Loop-subdivision thin-shell elements. Energies are reduced by 8πB_f; see README.md
@@ -116,6 +119,15 @@ pub enum CommandError {
         failure: Box<Failure>,
         last_residual: f64,
     },
+    /// The solve ended at a state that is a stationary point of a stabilized problem
+    /// whose stabilization could not be brought down, not an equilibrium of the
+    /// physical energy: its report (with `converged` false) is still printed, so that a
+    /// script sees the numbers, but the exit code is [`NOT_AN_EQUILIBRIUM`].
+    #[error("{reason}")]
+    NotAnEquilibrium {
+        report: Box<report::Report>,
+        reason: String,
+    },
 }
 
 /// The layers' own errors reach the command line through the crate-wide error.
@@ -174,6 +186,16 @@ pub fn run() -> ExitCode {
     };
     match report.and_then(|r| Ok(r.print(cli.json, cli.verbose)?)) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(CommandError::NotAnEquilibrium { report, reason }) => {
+            let _ = writeln!(std::io::stderr(), "error: {reason}");
+            match report.print(cli.json, cli.verbose) {
+                Ok(()) => ExitCode::from(NOT_AN_EQUILIBRIUM),
+                Err(error) => {
+                    let _ = writeln!(std::io::stderr(), "error: {error}");
+                    ExitCode::from(FAILURE)
+                }
+            }
+        }
         Err(error) => {
             // Nothing sensible is left to do if stderr itself is gone.
             let _ = writeln!(std::io::stderr(), "error: {error}");

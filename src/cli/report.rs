@@ -18,6 +18,7 @@ const NAME_WIDTH: usize = 26;
 const LABEL_WIDTH: usize = 12;
 
 /// The output of one subcommand (see the module doc).
+#[derive(Debug)]
 pub struct Report {
     /// First line of the human-readable form; not part of the JSON object.
     title: String,

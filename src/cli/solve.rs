@@ -41,6 +41,13 @@
 //! A solve that does not converge is an error (`error: ...`, exit code 2) naming the
 //! stage, the reason and the last residual; nothing is reported as a solution then,
 //! and a run file keeps the states finished before it (incomplete).
+//!
+//! A solve that converges only at a larger stabilization level than the schedule's
+//! last (its smaller level failed: `stabilized-incomplete`) has not found an
+//! equilibrium of the problem asked for either: the state still carries the
+//! stabilization's force. Its report is printed (`converged: false`, the numbers,
+//! `smaller_theta_failure`) with an `error:` line and exit code 3; the state is not
+//! stored, the sweep stops there, and the run file is left as after a failure.
 
 use super::control_mesh::ControlMesh;
 use super::{check_not_an_input, shown, CommandError, Layers, ParameterInput, Report};
@@ -59,7 +66,9 @@ use vesicle::model::{check_reduced_volume, Parameters, SurfaceSampler, Vesicle};
 use vesicle::solve::march::{
     march, Anchoring, Attempt, Control, Course, MarchError, Policy, Start as MarchStart,
 };
-use vesicle::solve::newton::{Anchor, Equilibrium, Mode, NewtonSettings, NewtonSolver};
+use vesicle::solve::newton::{
+    Anchor, Equilibrium, EquilibriumKind, Mode, NewtonSettings, NewtonSolver,
+};
 use vesicle::solve::LinearSolverStats;
 
 /// Default aspect ratios (height over diameter) of the ellipsoidal starts.
@@ -598,11 +607,16 @@ pub(super) fn new_writer(
 
 /// One solved state of this invocation.
 struct Solved {
+    /// Where the state is stored; `None` without an output, and for a state that is
+    /// not an equilibrium (never stored).
     index: Option<usize>,
     scalars: StateScalars,
     eq: Equilibrium,
     solve_s: f64,
     write_s: f64,
+    /// An equilibrium of the problem asked for: not one whose smaller stabilization
+    /// level failed ([`EquilibriumKind::StabilizedIncomplete`]).
+    is_equilibrium: bool,
 }
 
 /// The `linear_solver` object of a summary: the stabilized Hessian's factor
@@ -748,8 +762,12 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         let solve_s = t.elapsed().as_secs_f64();
         let t_write = Instant::now();
         let scalars = StateScalars::of(vesicle, eq, vbar);
+        // A state whose stabilization could not be brought down solves L + S at a
+        // larger θ, not the problem asked for: it is reported, never stored as an
+        // equilibrium, and the sweep stops there.
+        let incomplete = eq.kind(settings.tolerance) == EquilibriumKind::StabilizedIncomplete;
         let index = match (&mut writer, &sampler) {
-            (Some(w), Some(sampler)) => {
+            (Some(w), Some(sampler)) if !incomplete => {
                 let record = StateRecord::new(vesicle, sampler, eq, vbar)?;
                 Some(w.append_state(&record)?)
             }
@@ -773,9 +791,13 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
             eq: eq.clone(),
             solve_s,
             write_s,
+            is_equilibrium: !incomplete,
         });
         t = Instant::now();
-        Ok::<_, Error>(Control::Continue)
+        Ok::<_, Error>(match incomplete {
+            true => Control::Stop,
+            false => Control::Continue,
+        })
     });
     match marched {
         Ok(_) => {}
@@ -796,7 +818,10 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         }
     }
     let n_stored = writer.as_ref().map(RunWriter::n_states);
-    if let Some(w) = writer {
+    let ended_at_equilibrium = solved.last().is_none_or(|last| last.is_equilibrium);
+    // Not finished after a state that is not an equilibrium: like a failed solve, the
+    // file keeps the states before it, incomplete, and --resume retries.
+    if let (Some(w), true) = (writer, ended_at_equilibrium) {
         w.finish()?;
     }
     let total_s = t_total.elapsed().as_secs_f64();
@@ -807,21 +832,68 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         analysis.0.since(before_march.0),
         analysis.1.since(before_march.1),
     );
-    if let ([one], 1) = (solved.as_slice(), inputs.vbar.len()) {
-        return Ok(single_report(
-            args,
+    let incomplete = solved
+        .last()
+        .filter(|last| !last.is_equilibrium)
+        .map(|last| {
+            let failure = last.eq.smaller_theta_failure.as_ref();
+            (
+                last.scalars.vbar_target,
+                failure.map_or_else(String::new, ToString::to_string),
+            )
+        });
+    let report = match (solved.as_slice(), inputs.vbar.len()) {
+        ([one], 1) => single_report(args, &origin, &settings, one, (analysis, work), total_s)?,
+        _ => sweep_report(
+            (args, &inputs),
             &origin,
             &settings,
-            one,
+            &solved,
+            (n_stored, skipped),
             (analysis, work),
             total_s,
-        )?);
+        )?,
+    };
+    match incomplete {
+        None => Ok(report),
+        Some((vbar, failure)) => Err(CommandError::NotAnEquilibrium {
+            report: Box::new(report),
+            reason: format!(
+                "the solve at v̄ = {vbar} is not an equilibrium: the smaller stabilization \
+                 level failed ({failure}), and the state of the larger one still carries \
+                 the stabilization's force; it was not stored{}. Radial fluid motion \
+                 (--fluid-motion radial) solves with no stabilization",
+                match (&args.out, n_stored) {
+                    (Some(out), Some(n)) => format!(
+                        " ({} keeps its {n} finished states, incomplete; --resume retries)",
+                        shown(out)
+                    ),
+                    _ => String::new(),
+                }
+            ),
+        }),
     }
+}
+
+/// The summary of a sweep over several v̄.
+fn sweep_report(
+    (args, inputs): (&SolveArgs, &Inputs),
+    origin: &Origin,
+    settings: &NewtonSettings,
+    solved: &[Solved],
+    (n_stored, skipped): (Option<usize>, Vec<f64>),
+    (analysis, work): (
+        (LinearSolverStats, LinearSolverStats),
+        (LinearSolverStats, LinearSolverStats),
+    ),
+    total_s: f64,
+) -> Result<Report, Error> {
+    let vesicle = &origin.vesicle;
     let mut report = Report::new(format!(
         "sweep of {} over v̄ = {:?} from the {} start (energies reduced by 8πB_f)",
         origin.mesh_name, inputs.vbar, origin.init
     ));
-    report.put("converged", true)?;
+    report.put("converged", solved.iter().all(|one| one.is_equilibrium))?;
     report.put("mesh", &origin.mesh_name)?;
     report.put("init", &origin.init)?;
     report.put("refinements", vesicle.refinements)?;
@@ -830,7 +902,7 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     report.put("skipped", skipped)?;
     let states = solved
         .iter()
-        .map(state_entry)
+        .map(|one| state_entry(one, settings.tolerance))
         .collect::<Result<Vec<Report>, Error>>()?;
     report.put("states", states)?;
     let iterations = solved.iter().map(|one| one.scalars.iterations).sum();
@@ -864,7 +936,7 @@ fn put_scalars(report: &mut Report, s: &StateScalars) -> Result<(), Error> {
 }
 
 /// One state of a sweep's summary.
-fn state_entry(s: &Solved) -> Result<Report, Error> {
+fn state_entry(s: &Solved, tolerance: f64) -> Result<Report, Error> {
     let mut entry = Report::new(String::new());
     entry.put("state", s.index)?;
     entry.put("vbar_target", s.scalars.vbar_target)?;
@@ -872,6 +944,7 @@ fn state_entry(s: &Solved) -> Result<Report, Error> {
     entry.put("solve_s", s.solve_s)?;
     entry.put("write_s", s.write_s)?;
     entry.put("factorizations", s.eq.timings.factorizations)?;
+    entry.put("equilibrium", s.eq.kind(tolerance))?;
     Ok(entry)
 }
 
@@ -891,10 +964,16 @@ fn single_report(
     let eq = &solved.eq;
     let e = &eq.energies;
     let mut report = Report::new(format!(
-        "equilibrium of {} at v̄ = {} from the {} start (energies reduced by 8πB_f)",
-        origin.mesh_name, solved.scalars.vbar_target, origin.init
+        "{} of {} at v̄ = {} from the {} start (energies reduced by 8πB_f)",
+        match solved.is_equilibrium {
+            true => "equilibrium",
+            false => "not an equilibrium: the stabilized state",
+        },
+        origin.mesh_name,
+        solved.scalars.vbar_target,
+        origin.init
     ));
-    report.put("converged", true)?;
+    report.put("converged", solved.is_equilibrium)?;
     report.put("mesh", &origin.mesh_name)?;
     report.put("init", &origin.init)?;
     report.put("refinements", vesicle.refinements)?;
