@@ -180,7 +180,8 @@ fn a_spherical_cap_has_k_of_its_sphere() {
 
 // ------------------------------------------------------------------ the command
 
-/// A solved composite (Φ = 0.15, t̄ = 0.01, level 3, v̄ = 0.95; about 3 s).
+/// A solved composite (Φ = 0.15, t̄ = 0.01, level 3, v̄ = 0.95, radial fluid motion;
+/// 92 iterations, about 9 s on one thread).
 fn composite_run(name: &str) -> std::path::PathBuf {
     solved(name, &["--scene", "meshes/scenes/composite.toml"])
 }
@@ -199,8 +200,9 @@ fn analyze_a_solved_composite_and_store_the_features() {
     let run = composite_run("analyze-composite.h5");
     let s = json(&["analyze", arg(&run), "--json"]);
     assert!(CLASSES.contains(&s["class"].as_str().unwrap()), "{s}");
-    // The scene's state (Φ = 0.15, t̄ = 1e-2, v̄ = 0.95, level 3) is the roll the
-    // minimizer reaches from the flat cap. Its features, measured by `vesicle solve
+    // The scene's state (Φ = 0.15, t̄ = 1e-2, v̄ = 0.95, level 3, radial fluid motion)
+    // is the roll the minimizer reaches from the flat cap, bent about an axis at
+    // azimuth π/10 (the icosphere's five-fold symmetry). Its features, measured by `vesicle solve
     // --scene meshes/scenes/composite.toml -o run.h5` and `vesicle analyze run.h5
     // --json`, are pinned to 1e-3 relative (they are smooth functionals of a state
     // converged to 1e-10, reproducible to ~1 ulp; a wrong feature is off by far more):
@@ -209,17 +211,17 @@ fn analyze_a_solved_composite_and_store_the_features() {
     assert_eq!(s["wrinkle_length_over_w"], 0.0, "{s}");
     assert_eq!(s["crumples"], 0, "{s}");
     for (field, measured) in [
-        ("margin", 0.298_746_5),
+        ("margin", 0.228_529_1),
         ("solid_radius_over_r", 0.774_596_7),
-        ("mean_abs_h_r", 0.695_398_2),
-        ("mean_abs_k_r2", 0.325_416_9),
-        ("strain_fraction", 0.004_005_622),
-        ("turning_angle", 1.690_526),
-        ("bend_direction", 0.299_043_8),
-        ("max_wrinkle_slope", 0.020_649_06),
-        ("max_nonaxisymmetry", 0.117_828_5),
-        ("rim_median_kappa_r", 1.465_237),
-        ("crumple_max_k_w2", 0.928_904_8),
+        ("mean_abs_h_r", 0.692_825_2),
+        ("mean_abs_k_r2", 0.349_466_6),
+        ("strain_fraction", 0.005_305_029),
+        ("turning_angle", 1.656_115),
+        ("bend_direction", 0.314_159_3),
+        ("max_wrinkle_slope", 0.020_313_82),
+        ("max_nonaxisymmetry", 0.106_414_7),
+        ("rim_median_kappa_r", 1.547_855),
+        ("crumple_max_k_w2", 0.904_839_0),
     ] {
         let got = number(&s, field);
         assert!(
