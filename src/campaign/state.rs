@@ -14,6 +14,15 @@
 //! states continues it with the resume command; a run file that holds none or cannot
 //! be read (a process killed while creating it) is moved aside and the job starts
 //! over. So a local rerun and a Slurm array task run the same code.
+//!
+//! A local run executes jobs on several threads of one process, so one thread may
+//! start a job's command while another has a run file open. The HDF5 library opens
+//! files without close-on-exec and locks them with `flock`, and a lock belongs to the
+//! open file, which a child inherits and keeps through `exec`: the command would hold
+//! the other job's run file locked for its whole life, and that job's next open for
+//! writing fails (`unable to lock file`). So every run file this module opens is
+//! opened, read and closed under [`RUN_FILES`], and commands are started under it
+//! too: no HDF5 file of this process is open when it forks.
 
 use super::plan::{Job, JOB_FILE};
 use crate::error::{Error, Result};
@@ -23,6 +32,29 @@ use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+
+/// Held while a run file is open in this process and while a command is started
+/// (module doc).
+static RUN_FILES: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// `read` applied to the run file at `path`, opened and closed under [`RUN_FILES`].
+fn with_run_file<T>(
+    path: &Path,
+    read: impl FnOnce(std::result::Result<RunFile, crate::io::IoError>) -> T,
+) -> T {
+    // A worker that panicked holding the guard left no file open: the guard stays usable.
+    let _guard = RUN_FILES
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    read(RunFile::open(path))
+}
+
+/// Every run file of `outputs` (relative to `dir`) exists and is marked complete.
+fn outputs_complete(dir: &Path, outputs: &[PathBuf]) -> bool {
+    outputs
+        .iter()
+        .all(|o| with_run_file(&dir.join(o), |r| r.is_ok_and(|r| r.is_complete())))
+}
 
 pub const DONE: &str = "done.json";
 pub const RUNNING: &str = "running.json";
@@ -105,11 +137,7 @@ pub fn is_done(dir: &Path, job: &Job) -> bool {
     let Some(done) = read_json::<Done>(&jd.join(DONE)) else {
         return false;
     };
-    done.recipe == job.recipe
-        && job
-            .outputs
-            .iter()
-            .all(|o| RunFile::open(&dir.join(o)).is_ok_and(|r| r.is_complete()))
+    done.recipe == job.recipe && outputs_complete(dir, &job.outputs)
 }
 
 /// The state of a job from its directory (without asking Slurm).
@@ -188,8 +216,8 @@ fn command_for(dir: &Path, job: &Job, log: &mut std::fs::File) -> Result<(Vec<St
     if !path.exists() {
         return Ok((job.command.clone(), false));
     }
-    match RunFile::open(&path) {
-        Ok(r) if r.n_states() > 0 => Ok((resume.clone(), true)),
+    match with_run_file(&path, |r| r.map(|r| r.n_states())) {
+        Ok(n) if n > 0 => Ok((resume.clone(), true)),
         found => {
             let why = match found {
                 Ok(_) => "it holds no state".to_string(),
@@ -245,14 +273,19 @@ pub fn execute(dir: &Path, job: &Job, program: &Path, slurm: Option<String>) -> 
     )
     .map_err(io_error(&log_path))?;
     let err_log = log.try_clone().map_err(io_error(&log_path))?;
-    let mut child = Command::new(program)
+    let mut command_line = Command::new(program);
+    command_line
         .args(&command)
         .current_dir(dir)
         .stdin(Stdio::null())
         .stdout(log.try_clone().map_err(io_error(&log_path))?)
-        .stderr(err_log)
-        .spawn()
-        .map_err(io_error(program))?;
+        .stderr(err_log);
+    let mut child = {
+        let _guard = RUN_FILES
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        command_line.spawn().map_err(io_error(program))?
+    };
     let running = Running {
         pid: child.id(),
         host: host(),
@@ -264,10 +297,7 @@ pub fn execute(dir: &Path, job: &Job, program: &Path, slurm: Option<String>) -> 
     write_atomically(&marker, serde_json::to_string(&running)?.as_bytes())
         .map_err(io_error(&marker))?;
     let status = child.wait().map_err(io_error(program))?;
-    let outputs_complete = job
-        .outputs
-        .iter()
-        .all(|o| RunFile::open(&dir.join(o)).is_ok_and(|r| r.is_complete()));
+    let outputs_complete = outputs_complete(dir, &job.outputs);
     let outcome = if status.success() && outputs_complete {
         let done = jd.join(DONE);
         write_atomically(
