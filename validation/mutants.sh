@@ -10,6 +10,12 @@
 #   bash validation/mutants.sh --list       # the plan, and which files are done
 #   bash validation/mutants.sh src/energy/area.rs   # only the files named
 #
+# The first mutant in a fresh target folder also builds every dependency under
+# cargo-mutants' flags: with the build timeout at 1800 s that build timed out on the
+# shared 2-core machine (at nice 19), and the mutant counted as a timeout; the default
+# is 3600 s (MUTANTS_BUILD_TIMEOUT), and a timed-out mutant is rerun by deleting its
+# file's folder in validation/data/mutants/.
+#
 # Only integration tests are selected: the library's own unit tests would need a second
 # build of the whole library (in test mode) per mutant.
 #
@@ -90,7 +96,7 @@ for entry in "${PLAN[@]}"; do
   # Exit codes 2 (missed mutants) and 3 (timeouts) are results, not failures.
   (cd "$tree" && nice -n 10 cargo mutants --in-place --file "$file" --output "$tree" \
     --cargo-arg=--release "${cargo_args[@]}" --baseline=skip \
-    --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout 1800 --no-shuffle) ||
+    --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout "${MUTANTS_BUILD_TIMEOUT:-3600}" --no-shuffle) ||
     { rc=$?; [[ $rc == 2 || $rc == 3 ]] || exit $rc; }
   mkdir -p "$dir"
   cp "$tree"/mutants.out/{caught,missed,unviable,timeout}.txt "$dir"/ 2>/dev/null || true
