@@ -875,6 +875,13 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     }
 }
 
+/// The linear solver's statistics for a summary: (Hessian, stability) since the
+/// solver was built, and the same for this invocation's solves only.
+type LinearSolverWork = (
+    (LinearSolverStats, LinearSolverStats),
+    (LinearSolverStats, LinearSolverStats),
+);
+
 /// The summary of a sweep over several v̄.
 fn sweep_report(
     (args, inputs): (&SolveArgs, &Inputs),
@@ -882,10 +889,7 @@ fn sweep_report(
     settings: &NewtonSettings,
     solved: &[Solved],
     (n_stored, skipped): (Option<usize>, Vec<f64>),
-    (analysis, work): (
-        (LinearSolverStats, LinearSolverStats),
-        (LinearSolverStats, LinearSolverStats),
-    ),
+    (analysis, work): LinearSolverWork,
     total_s: f64,
 ) -> Result<Report, Error> {
     let vesicle = &origin.vesicle;
@@ -954,10 +958,7 @@ fn single_report(
     origin: &Origin,
     settings: &NewtonSettings,
     solved: &Solved,
-    (analysis, work): (
-        (LinearSolverStats, LinearSolverStats),
-        (LinearSolverStats, LinearSolverStats),
-    ),
+    (analysis, work): LinearSolverWork,
     total_s: f64,
 ) -> Result<Report, Error> {
     let vesicle = &origin.vesicle;

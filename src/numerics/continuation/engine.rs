@@ -303,9 +303,23 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
         x.lambda = bound;
         let plane = Hyperplane::fixed_parameter(x.u.len(), bound);
         let correction = self.curve.correct(&mut x, &plane)?;
+        let (node, angle) = self.corrected_node(x, t0, arclength0 + ds, true)?;
+        Ok((node, correction, angle))
+    }
+
+    /// The node at the corrected point `x` of a step from tangent `t0`: its tangent
+    /// (oriented along `t0`), the angle between them, rejected above `max_angle` when
+    /// `check_angle`, and its inertia.
+    fn corrected_node(
+        &mut self,
+        x: Extended,
+        t0: &Extended,
+        arclength: f64,
+        check_angle: bool,
+    ) -> std::result::Result<(Node, f64), Rejection> {
         let (t, inertia) = self.curve.tangent(&x, Orientation::Along(t0))?;
         let angle = self.curve.scaling.angle(t0, &t);
-        if angle > self.settings.max_angle {
+        if check_angle && angle > self.settings.max_angle {
             return Err(Rejection::Angle {
                 angle,
                 max_angle: self.settings.max_angle,
@@ -316,9 +330,9 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
             x,
             t,
             inertia,
-            arclength: arclength0 + ds,
+            arclength,
         };
-        Ok((node, correction, angle))
+        Ok((node, angle))
     }
 
     /// [`Self::step`], with the correction's length measured without its components
@@ -348,23 +362,9 @@ impl<'p, P: ContinuationProblem + ?Sized> Continuation<'p, P> {
         if ratio > self.settings.max_correction {
             return Err(Rejection::CorrectionTooLong { ratio });
         }
-        let (t, inertia) = self.curve.tangent(&x, Orientation::Along(t0))?;
-        let angle = self.curve.scaling.angle(t0, &t);
         // Leaving a branch point, t0 is the null vector at the located point, not the
         // new branch's tangent: only the correction's length is checked.
-        if free.is_empty() && angle > self.settings.max_angle {
-            return Err(Rejection::Angle {
-                angle,
-                max_angle: self.settings.max_angle,
-            });
-        }
-        let inertia = self.stability_of(&x, inertia)?;
-        let node = Node {
-            x,
-            t,
-            inertia,
-            arclength: arclength0 + ds,
-        };
+        let (node, angle) = self.corrected_node(x, t0, arclength0 + ds, free.is_empty())?;
         Ok((node, correction, angle))
     }
 
