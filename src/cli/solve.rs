@@ -196,8 +196,9 @@ pub struct SolveArgs {
     /// brought to zero, so the state is a stationary point of the discrete energy in
     /// every control-point direction (no stabilization bias). Several times the
     /// iterations of a stabilized solve, and on nets finer than level 3 it may not
-    /// converge within --max-iterations; the report then says the state is the
-    /// stabilized one (validation/NEWTON.md)
+    /// converge within --max-iterations; the solve then ends at the stabilized state,
+    /// which is no equilibrium of the released problem: `stabilized-incomplete`, exit
+    /// code 3 (validation/NEWTON.md)
     #[arg(long)]
     pub(super) release_stabilization: bool,
 }
