@@ -82,6 +82,8 @@ fn record(v: &Vesicle, sampler: &SurfaceSampler, k: usize) -> StateRecord {
             residual: 1e-12 / (1.0 + kf),
             fluid_area: 10.0 + kf,
             solid_area_fraction: Some(0.15 + 1e-3 * kf),
+            tangential_residual: Some(3e-4 / (1.0 + kf)),
+            stabilization_energy: Some(2e-6 * (1.0 + kf)),
         },
         limit_points: v.surface.limit_positions(&x),
         surface: sampler.sample(v, &x).unwrap(),

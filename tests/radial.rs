@@ -272,6 +272,19 @@ fn the_command_line_keeps_the_choice_and_refuses_bad_values() {
     let (mesh, run, solved) = radial_run("radial-cli");
     assert_eq!(solved["equilibrium"], "radial", "{solved}");
     assert_eq!(solved["stabilization_energy"], 0.0);
+    // The state stores what the report says of the problem it solves (to the last
+    // bit or so: serde_json's default float parsing may be one ulp off).
+    let stored = vesicle::io::run_file::RunFile::open(&run)
+        .unwrap()
+        .state(0)
+        .unwrap()
+        .scalars;
+    assert_eq!(stored.stabilization_energy, Some(0.0));
+    let (across, reported) = (
+        stored.tangential_residual.unwrap(),
+        solved["tangential_residual"].as_f64().unwrap(),
+    );
+    assert!(across > 0.0 && (across - reported).abs() <= 1e-15 * reported);
     let again = restarted(&run, "0.9");
     assert_eq!(again["equilibrium"], "radial", "{again}");
     assert_eq!(again["iterations"], 0, "{again}");

@@ -132,6 +132,21 @@ fn solve_refines_a_stored_state_and_the_refined_run_restarts_exactly() {
         "the recipe keeps the level-2 input"
     );
     assert_eq!(mesh.reference_points.len(), 642);
+    // The stored state says which problem it solves, as the report does (to the
+    // last bit or so: serde_json's default float parsing may be one ulp off): a
+    // stabilized one, whose penalty holds energy.
+    let stored = run.state(0).unwrap().scalars;
+    for (name, value) in [
+        ("tangential_residual", stored.tangential_residual),
+        ("stabilization_energy", stored.stabilization_energy),
+    ] {
+        let (value, reported) = (value.unwrap(), number(&s, name));
+        assert!(value > 0.0, "{name} {value}");
+        assert!(
+            (value - reported).abs() <= 1e-15 * reported,
+            "{name} {value} {reported}"
+        );
+    }
     // Nested spaces, same constraints: the finer minimum is not above the coarse one
     // (beyond the quadrature difference of the energies, ~1e-6).
     let e_fine = number(&s, "energy");

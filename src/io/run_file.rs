@@ -253,6 +253,13 @@ pub struct StateScalars {
     pub fluid_area: f64,
     /// A_s/(A_f + A_s) (only with a solid).
     pub solid_area_fraction: Option<f64>,
+    /// The force the solve left unbalanced across the fluid's surface directions
+    /// (relative, as `residual`): carried by the stabilization, or, with radial fluid
+    /// motion, across the rays (absent in files written before it was stored).
+    pub tangential_residual: Option<f64>,
+    /// S/(8πB_f), the stabilization's energy at the state (0 with radial fluid
+    /// motion; absent in files written before it was stored).
+    pub stabilization_energy: Option<f64>,
 }
 
 impl StateScalars {
@@ -276,6 +283,8 @@ impl StateScalars {
             residual: eq.last.residual,
             fluid_area: e.fluid_area,
             solid_area_fraction: solid.then(|| e.solid_area / (e.fluid_area + e.solid_area)),
+            tangential_residual: Some(eq.last.tangential_residual),
+            stabilization_energy: Some(vesicle.reduced.energy(eq.stabilization_energy)),
         }
     }
 
@@ -304,21 +313,29 @@ impl StateScalars {
         if let Some(x) = self.solid_area_fraction {
             out.push(("solid_area_fraction", Float(x)));
         }
+        if let Some(x) = self.tangential_residual {
+            out.push(("tangential_residual", Float(x)));
+        }
+        if let Some(x) = self.stabilization_energy {
+            out.push(("stabilization_energy", Float(x)));
+        }
         out
     }
 
     /// Names of the standard scalars (those of [`StateScalars::named`]): v̄'s target,
     /// the [`ReducedScalars`], then what the solve reports.
-    pub const NAMES: [&'static str; 14] = {
-        const SOLVE: [&str; 6] = [
+    pub const NAMES: [&'static str; 16] = {
+        const SOLVE: [&str; 8] = [
             "n_neg",
             "stable",
             "iterations",
             "residual",
             "fluid_area",
             "solid_area_fraction",
+            "tangential_residual",
+            "stabilization_energy",
         ];
-        let mut names = ["vbar_target"; 14];
+        let mut names = ["vbar_target"; 16];
         let mut i = 0;
         while i < ReducedScalars::NAMES.len() {
             names[1 + i] = ReducedScalars::NAMES[i];
@@ -358,6 +375,8 @@ impl StateScalars {
             fluid_area: f(need("fluid_area")?),
             strain_tension: get("strain_tension")?.map(f),
             solid_area_fraction: get("solid_area_fraction")?.map(f),
+            tangential_residual: get("tangential_residual")?.map(f),
+            stabilization_energy: get("stabilization_energy")?.map(f),
         })
     }
 }

@@ -122,6 +122,8 @@ pub const CATALOGUE: &[(&str, &str, &str)] = &[
     ("residual", ONE, "final relative residual of the solve"),
     ("fluid_area", AREA, "A_f, the fluid area"),
     ("solid_area_fraction", ONE, "A_s/(A_f + A_s), the solid's share of the current area"),
+    ("tangential_residual", ONE, "relative force left unbalanced across the fluid's surface directions: carried by the stabilization (fluid_motion = stabilized) or across the rays (radial, a discretization error); absent in older files"),
+    ("stabilization_energy", ENERGY, "S/(8πB_f), energy of the fluid's tangential stabilization at the state (0 for radial fluid motion); absent in older files"),
     ("arclength", ONE, "scaled pseudo-arclength of the trace from its first state (≈ RMS displacement in units of R, plus δv̄)"),
     ("lowest_eigenvalue", EIGEN, "lowest eigenvalue λ̄ = λR⁴/B_f of the physical constrained Hessian"),
     // /special_points and /special_point_states.
