@@ -190,7 +190,9 @@ fn a_cancelled_array_task_is_finished_by_resubmit_with_nothing_lost() {
     for (k, (a, b)) in kept.iter().zip(&now).enumerate() {
         assert!(a == b, "state {k}, stored before the cancel, changed");
     }
-    assert!(*r.branch_column("vbar").unwrap().last().unwrap() <= 0.88);
+    // The trace lands on its end (v̄ of the volume: to the corrector's tolerance).
+    let vbar = r.branch_column("vbar").unwrap();
+    assert!((vbar.last().unwrap() - 0.88).abs() < 1e-9, "{vbar:?}");
     let log = std::fs::read_to_string(dir.join("jobs/phi0.15_tbar0.05/deflate/log")).unwrap();
     assert!(log.contains("campaign: resuming:"), "{log}");
     let table = collect(&dir, &folder.join("table.csv"));
