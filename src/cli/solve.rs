@@ -819,20 +819,6 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
         }
     }
     let n_stored = writer.as_ref().map(RunWriter::n_states);
-    let ended_at_equilibrium = solved.last().is_none_or(|last| last.is_equilibrium);
-    // Not finished after a state that is not an equilibrium: like a failed solve, the
-    // file keeps the states before it, incomplete, and --resume retries.
-    if let (Some(w), true) = (writer, ended_at_equilibrium) {
-        w.finish()?;
-    }
-    let total_s = t_total.elapsed().as_secs_f64();
-
-    let analysis = solver.linear_solver();
-    // The numeric factorizations of this invocation's solves.
-    let work = (
-        analysis.0.since(before_march.0),
-        analysis.1.since(before_march.1),
-    );
     let incomplete = solved
         .last()
         .filter(|last| !last.is_equilibrium)
@@ -843,6 +829,19 @@ pub fn run(args: &SolveArgs, matches: &ArgMatches) -> Result<Report, CommandErro
                 failure.map_or_else(String::new, ToString::to_string),
             )
         });
+    // Not finished after a state that is not an equilibrium: like a failed solve, the
+    // file keeps the states before it, incomplete, and --resume retries.
+    if let (Some(w), None) = (writer, &incomplete) {
+        w.finish()?;
+    }
+    let total_s = t_total.elapsed().as_secs_f64();
+
+    let analysis = solver.linear_solver();
+    // The numeric factorizations of this invocation's solves.
+    let work = (
+        analysis.0.since(before_march.0),
+        analysis.1.since(before_march.1),
+    );
     let report = match (solved.as_slice(), inputs.vbar.len()) {
         ([one], 1) => single_report(args, &origin, &settings, one, (analysis, work), total_s)?,
         _ => sweep_report(
