@@ -193,7 +193,13 @@ fn the_subtree_parallel_kernel_agrees_with_faers_own() {
     // lists of subtrees. The Hessian of the Lagrangian (indefinite, as Newton factors
     // it) and the same shifted to positive definite.
     // Measured (this test, --nocapture): pivots 7.4e-8 and solution 7.0e-8 apart for
-    // the indefinite matrix, 6.6e-16 and 1.1e-15 for the definite one.
+    // the indefinite matrix, 6.6e-16 and 1.1e-15 for the definite one; at dd9ddf5
+    // 1.4e-7 and 2.9e-8 (indefinite, in every run on a quiet machine) and once, in a
+    // CI run beside a full build and another test run, pivots 5.3e-6 and solution
+    // 1.1e-7 apart: faer's own kernel (`Par::rayon`) did not give the same bits under
+    // load, and the indefinite matrix's near-singular pivots (the shifted zero modes)
+    // amplify any change of summation order. The indefinite bound is set over that
+    // outlier; the definite case keeps the sharp one.
     // The Hessian's exact zero modes (translations) are moved to −σ, so that no
     // pivot's sign is decided by round-off.
     let v = ellipsoid(4, 1.5);
@@ -208,7 +214,7 @@ fn the_subtree_parallel_kernel_agrees_with_faers_own() {
     }
     let b: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
     let mut f = factor(&v, Ordering::NestedDissection);
-    for (values, pivot_bound, solution_bound) in [(&h, 1e-6, 1e-6), (&definite, 1e-14, 1e-14)] {
+    for (values, pivot_bound, solution_bound) in [(&h, 3e-5, 1e-6), (&definite, 1e-14, 1e-14)] {
         let inertia = f.factor_with(values, Kernel::Faer).unwrap();
         let reference = factor_and_solve(&mut f, values, Kernel::Faer, &b);
         assert_eq!(
