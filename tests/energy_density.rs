@@ -740,6 +740,39 @@ fn membrane_uniform_and_uniaxial_stretch() {
             1e-12,
             "uniaxial W",
         );
+
+        // Biaxial, unequal, along the orthonormal t1, t2 of the tangent plane: the
+        // principal strains are e1, e2 ≠ 0 (the uniform and uniaxial cases have
+        // det ε = 0 or equal roots, so they do not see det ε), and
+        // W = μ [e1² + e2² + ν/(1−ν) (e1 + e2)²].
+        let t2 = (a2 - t1 * t1.dot(&a2)).normalize();
+        let s2 = rng.random_range(-0.3..0.5);
+        let e2 = ((1.0 + s2) * (1.0 + s2) - 1.0) / 2.0;
+        let stretch2 = |v: Vector3<f64>| rot * (v + t1 * (t1.dot(&v) * s) + t2 * (t2.dot(&v) * s2));
+        let biaxial = stretched(&j, stretch2(a1), stretch2(a2));
+        let inv = mem.strain_invariants(&biaxial).unwrap();
+        // The roots come from a discriminant, whose rounding is ~ε·max|e|²/|e1 − e2|:
+        // away from equal roots it is at most 4.0e-15 of the larger strain over these
+        // 30 cases (measured by printing `error / scale`).
+        let scale = e.abs().max(e2.abs());
+        if (e - e2).abs() > 1e-3 {
+            let (hi, lo) = (e.max(e2), e.min(e2));
+            let error = (inv.principal[0] - hi)
+                .abs()
+                .max((inv.principal[1] - lo).abs());
+            assert!(
+                error <= 3e-14 * scale,
+                "biaxial principal strains {inv:?}, want {hi:e}, {lo:e}"
+            );
+        }
+        assert_rel(inv.trace, e + e2, 1e-12, "biaxial trace");
+        let mu = y / (2.0 * (1.0 + nu));
+        assert_rel(
+            inv.energy_density,
+            mu * (e * e + e2 * e2 + nu / (1.0 - nu) * (e + e2) * (e + e2)),
+            1e-12,
+            "biaxial W",
+        );
     }
 }
 

@@ -28,28 +28,34 @@ cd "$(git rev-parse --show-toplevel)"
 MUTANTS_VERSION=27.1.0
 OUT=validation/data/mutants
 
-# file | cargo test arguments selecting the fast tests of that file
+# file | cargo test arguments selecting the fast tests of that file | the mutants taken
+#
+# The mutants taken: "all", a regular expression on the mutant's name (its function),
+# or "sample K/N" (every N-th mutant in source order, starting at the K-th: for the
+# long bodies of repetitive arithmetic, whose mutants are alike). The plan is
+# restricted to the core the pass is for (energy densities, subdivision rules, the
+# inertia counts, the KKT/Newton step, continuation detection and location, the run
+# file's writer) so that it finishes in hours, not days, on 2 cores; what it leaves
+# out is listed in validation/MUTANTS.md.
 PLAN=(
-  "src/subdivision/rules.rs|--test basis"
-  "src/energy/area.rs|--test energy_density --test element_autodiff"
-  "src/energy/volume.rs|--test energy_density --test element_autodiff"
-  "src/energy/bending.rs|--test energy_density --test element_autodiff"
-  "src/energy/membrane.rs|--test energy_density --test element_autodiff"
-  "src/numerics/continuation/detect.rs|--test continuation"
-  "src/subdivision/box_spline.rs|--test basis --test geometry"
-  "src/subdivision/patch.rs|--test basis"
-  "src/subdivision/refine.rs|--test basis"
-  "src/energy/mod.rs|--test energy_density --test element_autodiff"
-  "src/stability/mod.rs|--test stability"
-  "src/solve/kkt.rs|--test newton"
-  "src/io/run_file.rs|--test hdf5"
+  "src/subdivision/rules.rs|--test basis|all"
+  "src/energy/area.rs|--test energy_density --test element_autodiff|all"
+  "src/energy/volume.rs|--test energy_density --test element_autodiff|all"
+  "src/energy/membrane.rs|--test energy_density --test element_autodiff|all"
+  "src/energy/bending.rs|--test energy_density --test element_autodiff|sample 0/3"
+  "src/numerics/continuation/detect.rs|--test continuation|all"
+  "src/stability/mod.rs|--test stability|::(count_negative|count_below|factor_at|factor_near|zero|residual)( |$)"
+  "src/solve/kkt.rs|--test newton --test radial|(::step|::factor|symmetric2_positive|solve2)( |$)"
+  "src/io/run_file.rs|--test hdf5|(RunWriter::|append_row|write_state_core|write_header|StateScalars::of|xdmf_row)"
+  "src/subdivision/patch.rs|--test basis|( evaluate|is_regular|control_points)( |$)"
 )
 
 if [[ "${1:-}" == "--list" ]]; then
   for entry in "${PLAN[@]}"; do
-    file=${entry%%|*}
+    IFS='|' read -r file _ taken <<<"$entry"
     dir=$OUT/${file//\//_}
-    if [[ -f $dir/outcomes.json ]]; then echo "done     $file"; else echo "pending  $file"; fi
+    if [[ -f $dir/outcomes.json ]]; then state=done; else state=pending; fi
+    printf '%-8s %-40s %s\n' "$state" "$file" "$taken"
   done
   exit 0
 fi
@@ -58,7 +64,10 @@ if ! cargo mutants --version 2>/dev/null | grep -q "$MUTANTS_VERSION"; then
   cargo install cargo-mutants --locked --version "$MUTANTS_VERSION"
 fi
 
-export CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-1} RAYON_NUM_THREADS=1
+# Two build jobs: with one, rustc's codegen units are compiled one after another
+# (cargo's jobserver grants no second token), and a mutant's library build is most of
+# its cost.
+export CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-2} RAYON_NUM_THREADS=1
 export CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16
 export CARGO_PROFILE_RELEASE_INCREMENTAL=true CARGO_PROFILE_RELEASE_DEBUG=0
 # Shared by the per-file runs, so that the dependencies are built once.
@@ -77,29 +86,71 @@ if [[ ! -f $tree/.commit || $(cat "$tree/.commit") != "$commit" ]]; then
 fi
 root=$PWD
 
-for entry in "${PLAN[@]}"; do
-  file=${entry%%|*}
-  tests=${entry#*|}
-  if [[ $# -gt 0 && ! " $* " == *" $file "* ]]; then continue; fi
-  dir=$root/$OUT/${file//\//_}
-  if [[ -f $dir/outcomes.json ]]; then
-    echo "skip $file (done: $dir)"
-    continue
-  fi
+# One cargo-mutants run on FILE with the tests TESTS and the selection arguments that
+# follow, its outcome saved in DIR.
+mutate() {
+  local file=$1 tests=$2 dir=$3
+  shift 3
   # `--test NAME` as cargo arguments, so that the build compiles only those tests.
-  cargo_args=()
+  local cargo_args=() word
   for word in $tests; do
     [[ $word == --test ]] && continue
     cargo_args+=("--cargo-arg=--test=$word")
   done
-  echo "== $file: $tests ($(date -u +%H:%M))"
   # Exit codes 2 (missed mutants) and 3 (timeouts) are results, not failures.
   (cd "$tree" && nice -n 10 cargo mutants --in-place --file "$file" --output "$tree" \
-    --cargo-arg=--release "${cargo_args[@]}" --baseline=skip \
+    --cargo-arg=--release "${cargo_args[@]}" "$@" --baseline=skip \
     --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout "${MUTANTS_BUILD_TIMEOUT:-3600}" --no-shuffle) ||
     { rc=$?; [[ $rc == 2 || $rc == 3 ]] || exit $rc; }
   mkdir -p "$dir"
   cp "$tree"/mutants.out/{caught,missed,unviable,timeout}.txt "$dir"/ 2>/dev/null || true
   cp "$tree"/mutants.out/outcomes.json "$dir"/
   echo "$commit" >"$dir/commit"
+}
+
+# `--recheck`: the missed and timed-out mutants of every done file, run again on the
+# committed sources of now (after the tests that kill them were added), saved in
+# <file>/recheck/. The names carry line numbers, so this holds only while the mutated
+# file itself is unchanged; a name that no longer matches is reported.
+if [[ "${1:-}" == "--recheck" ]]; then
+  shift
+  for entry in "${PLAN[@]}"; do
+    IFS='|' read -r file tests _ <<<"$entry"
+    if [[ $# -gt 0 && ! " $* " == *" $file "* ]]; then continue; fi
+    dir=$root/$OUT/${file//\//_}
+    names=$(cat "$dir"/missed.txt "$dir"/timeout.txt 2>/dev/null || true)
+    [[ -n $names ]] || continue
+    # Each name as a literal: regex::escape's metacharacters, backslashed.
+    pattern=$(printf '%s\n' "$names" | sed -e 's/[][\\.+*?(){}|^$#&~-]/\\&/g' | paste -sd'|')
+    wanted=$(printf '%s\n' "$names" | wc -l)
+    found=$(cd "$tree" && cargo mutants --list --file "$file" --re "^($pattern)\$" | wc -l)
+    if [[ $found != "$wanted" ]]; then
+      echo "recheck $file: $found of its $wanted mutants still exist (the file changed?)" >&2
+      exit 1
+    fi
+    echo "== recheck $file: $wanted mutants ($(date -u +%H:%M))"
+    mutate "$file" "$tests" "$dir/recheck" --re "^($pattern)\$"
+  done
+  exit 0
+fi
+
+for entry in "${PLAN[@]}"; do
+  IFS='|' read -r file tests taken <<<"$entry"
+  if [[ $# -gt 0 && ! " $* " == *" $file "* ]]; then continue; fi
+  dir=$root/$OUT/${file//\//_}
+  if [[ -f $dir/outcomes.json ]]; then
+    echo "skip $file (done: $dir)"
+    continue
+  fi
+  selection=()
+  case $taken in
+    all) ;;
+    "sample "*)
+      selection=(--shard "${taken#sample }" --sharding round-robin)
+      ;;
+    *) selection=(--re "$taken") ;;
+  esac
+  echo "== $file: $tests, mutants: $taken ($(date -u +%H:%M))"
+  mutate "$file" "$tests" "$dir" "${selection[@]}"
+  echo "$taken" >"$dir/taken"
 done

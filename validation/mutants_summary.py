@@ -1,0 +1,102 @@
+#!/usr/bin/env python3
+"""The mutation pass's results table (validation/MUTANTS.md) from the saved outcomes.
+
+Reads validation/data/mutants/<file>/ (cargo-mutants' outcomes.json, the mutants
+taken, the commit tested) and prints one Markdown row per file with its caught,
+missed, unviable and timed-out counts, the missed share of the viable mutants, and
+the pass's build and test time; then the totals, and every missed or timed-out mutant.
+Where `bash validation/mutants.sh --recheck` ran those again on later sources (with
+the tests added to kill them), <file>/recheck/ holds that run: the table then also
+gives the mutants still missed after it, and the list says which were killed.
+
+    python3 validation/mutants_summary.py
+"""
+
+import json
+import pathlib
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parent / "data" / "mutants"
+KINDS = {
+    "CaughtMutant": "caught",
+    "MissedMutant": "missed",
+    "Unviable": "unviable",
+    "Timeout": "timeout",
+}
+
+
+def outcomes(folder):
+    data = json.loads((folder / "outcomes.json").read_text())
+    rows = []
+    for o in data["outcomes"]:
+        scenario = o["scenario"]
+        if not isinstance(scenario, dict) or "Mutant" not in scenario:
+            continue  # the baseline, which the pass skips
+        kind = KINDS.get(o["summary"])
+        if kind is None:
+            sys.exit(f"{folder}: unknown outcome {o['summary']!r}")
+        seconds = sum(p["duration"] for p in o["phase_results"])
+        rows.append((kind, scenario["Mutant"]["name"], seconds, scenario["Mutant"]["file"]))
+    return rows
+
+
+def main():
+    folders = sorted(p for p in ROOT.iterdir() if (p / "outcomes.json").is_file())
+    if not folders:
+        sys.exit(f"no outcomes under {ROOT}")
+    print(
+        "| file | mutants taken | caught | missed | unviable | timed out | missed / viable "
+        "| still missed after recheck | hours |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    total = dict.fromkeys(KINDS.values(), 0)
+    still_total = 0
+    hours = 0.0
+    notable = []
+    for folder in folders:
+        rows = outcomes(folder)
+        counts = dict.fromkeys(KINDS.values(), 0)
+        recheck = folder / "recheck"
+        rechecked = {}
+        if (recheck / "outcomes.json").is_file():
+            rechecked = {name: kind for kind, name, _, _ in outcomes(recheck)}
+        still = 0
+        for kind, name, _, _ in rows:
+            counts[kind] += 1
+            if kind in ("missed", "timeout"):
+                after = rechecked.get(name)
+                if after != "caught":
+                    still += 1
+                notable.append((kind, name, after))
+        still_total += still
+        taken_file = folder / "taken"
+        taken = taken_file.read_text().strip() if taken_file.is_file() else "all"
+        viable = counts["caught"] + counts["missed"]
+        share = f"{100 * counts['missed'] / viable:.1f} %" if viable else "-"
+        h = sum(s for _, _, s, _ in rows) / 3600
+        hours += h
+        for k in total:
+            total[k] += counts[k]
+        name = rows[0][3] if rows else folder.name
+        print(
+            f"| {name} | `{taken}` | {counts['caught']} | {counts['missed']} | "
+            f"{counts['unviable']} | {counts['timeout']} | {share} | {still} | {h:.2f} |"
+        )
+    viable = total["caught"] + total["missed"]
+    share = f"{100 * total['missed'] / viable:.1f} %" if viable else "-"
+    print(
+        f"| **total** | | **{total['caught']}** | **{total['missed']}** | "
+        f"{total['unviable']} | {total['timeout']} | **{share}** | **{still_total}** "
+        f"| {hours:.2f} |"
+    )
+    if notable:
+        print()
+        for kind, name, after in notable:
+            then = {None: "not rechecked", "caught": "caught by the recheck"}.get(
+                after, f"{after} in the recheck"
+            )
+            print(f"- {kind}: `{name}` ({then})")
+
+
+if __name__ == "__main__":
+    main()
