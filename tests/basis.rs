@@ -9,7 +9,7 @@ use common::{perturbed, surface, Rng};
 use nalgebra::Vector3;
 use vesicle::geometry::{Jet, SurfacePoint};
 use vesicle::mesh::TriMesh;
-use vesicle::subdivision::patch::{control_points, evaluate, is_regular};
+use vesicle::subdivision::patch::{control_points, evaluate, is_regular, PatchError};
 use vesicle::subdivision::refine::loop_subdivide;
 
 fn jet_at(mesh: &TriMesh, f: usize, v: f64, w: f64) -> Jet {
@@ -89,6 +89,38 @@ fn partition_of_unity_on_every_element_kind() {
         }
     }
     assert!(irregular > 20);
+}
+
+/// The parametric triangle is v ≥ 0, w ≥ 0, v + w ≤ 1 (to 1e-14): a point that
+/// breaks any one of the three is refused, on regular and irregular elements alike,
+/// and the edges themselves are inside.
+#[test]
+fn points_outside_the_parametric_triangle_are_refused() {
+    let mesh = mixed_valence_mesh();
+    let top = mesh.topology();
+    let mut kinds = [false; 2];
+    for &face in &mesh.faces {
+        let regular = is_regular(top, face);
+        if kinds[regular as usize] {
+            continue;
+        }
+        kinds[regular as usize] = true;
+        let ctrl = control_points(top, face).unwrap();
+        for (v, w) in [(-1e-3, 0.5), (0.5, -1e-3), (0.6, 0.4 + 1e-3)] {
+            assert_eq!(
+                evaluate(top, face, &ctrl, v, w),
+                Err(PatchError::OutsideElement { v, w }),
+                "regular {regular}: ({v}, {w})"
+            );
+        }
+        for (v, w) in [(0.0, 0.5), (0.5, 0.0), (0.6, 0.4)] {
+            assert!(
+                evaluate(top, face, &ctrl, v, w).is_ok(),
+                "regular {regular}: ({v}, {w})"
+            );
+        }
+    }
+    assert_eq!(kinds, [true, true], "the mesh has both kinds of element");
 }
 
 #[test]
