@@ -71,6 +71,7 @@ def main():
         still_total += still
         taken_file = folder / "taken"
         taken = taken_file.read_text().strip() if taken_file.is_file() else "all"
+        taken = taken.replace("|", "\\|")  # a regex's alternatives, inside a table
         viable = counts["caught"] + counts["missed"]
         share = f"{100 * counts['missed'] / viable:.1f} %" if viable else "-"
         h = sum(s for _, _, s, _ in rows) / 3600
