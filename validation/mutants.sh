@@ -9,6 +9,8 @@
 #   bash validation/mutants.sh              # every planned file not yet done
 #   bash validation/mutants.sh --list       # the plan, and which files are done
 #   bash validation/mutants.sh src/energy/area.rs   # only the files named
+#   bash validation/mutants.sh --recheck [FILE...]  # missed mutants again, on HEAD
+#   python3 validation/mutants_summary.py           # the results table
 #
 # The first mutant in a fresh target folder also builds every dependency under
 # cargo-mutants' flags: with the build timeout at 1800 s that build timed out on the
