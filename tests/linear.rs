@@ -86,6 +86,30 @@ fn nested_dissection_is_a_valid_vertex_ordering_with_less_fill() {
 }
 
 #[test]
+fn nested_dissection_called_from_several_threads_at_once_is_the_serial_ordering() {
+    // METIS draws from one process-wide random state; unserialized concurrent calls
+    // interleave their draws and give orderings that depend on the timing.
+    let v = ellipsoid(4, 1.5);
+    let p = v.assembler.pattern();
+    let groups = ordering::uniform_groups(p.n_dofs(), 3);
+    let order = || ordering::nested_dissection(p.col_ptr(), p.row_idx(), &groups).unwrap();
+    let serial = order();
+    let concurrent: Vec<_> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..4)
+            .map(|_| scope.spawn(|| (0..6).map(|_| order()).collect::<Vec<_>>()))
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap())
+            .collect()
+    });
+    assert_eq!(concurrent.len(), 24);
+    for (k, permutation) in concurrent.iter().enumerate() {
+        assert!(*permutation == serial, "call {k} gave another ordering");
+    }
+}
+
+#[test]
 fn inertia_is_the_dense_eigenvalue_count_for_every_ordering() {
     // Level 3: 1,926 unknowns, large enough for the supernodal factorization.
     let v = ellipsoid(3, 1.5);

@@ -23,9 +23,16 @@
 //!
 //! METIS runs with a fixed seed, so the ordering — and everything computed from it —
 //! depends on the pattern alone: never on the machine's thread count or the run.
+//! Its random-number state is one process-wide static of GKlib's (not thread-local),
+//! which every `NodeND` call reseeds and draws from; two calls on two threads would
+//! race on it and each draw the other's numbers. The calls are therefore serialized
+//! ([`METIS_RANDOM_STATE`]).
 //!
 //! The module knows nothing of meshes: it takes the upper-triangular CSC pattern
 //! that [`super::linear::SymmetricFactor`] takes, and the group boundaries.
+
+/// Held for every METIS call: GKlib's random-number state is a process-wide static.
+static METIS_RANDOM_STATE: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Which fill-reducing ordering a symbolic analysis uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -176,6 +183,8 @@ impl QuotientGraph {
     }
 
     /// METIS `NodeND` (fixed seed): the nodes in elimination order.
+    ///
+    /// Holds [`METIS_RANDOM_STATE`] for the call (module doc).
     pub fn nested_dissection(&self) -> Result<Vec<usize>, OrderingError> {
         let ng = self.n_nodes();
         if ng <= 2 || self.adjacency.is_empty() {
@@ -191,7 +200,13 @@ impl QuotientGraph {
         let mut iperm: Vec<metis_sys::idx_t> = vec![0; ng];
         // SAFETY: every array has the length METIS reads (nvtxs + 1 offsets, the
         // adjacency they index, nvtxs weights and outputs, METIS_NOPTIONS options),
-        // all indices are in range by construction, and METIS keeps no pointer.
+        // all indices are in range by construction, METIS keeps no pointer, and the
+        // lock above makes this the only call touching GKlib's static state.
+        // A panic elsewhere while holding the lock leaves METIS's state as valid as
+        // any call leaves it (each call reseeds), so a poisoned lock is still usable.
+        let _random_state = METIS_RANDOM_STATE
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         let status = unsafe {
             metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
             options[metis_sys::moptions_et_METIS_OPTION_SEED as usize] = 1;
