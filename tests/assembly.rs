@@ -146,19 +146,22 @@ fn invariances_of_the_energies() {
     let norm = gv.iter().map(|v| v * v).sum::<f64>().sqrt();
     assert!(sum.norm() < 1e-6 * norm, "∮ n dA = {sum:?}");
     // Rotated state: identical energies. Translated: identical but for the volume,
-    // which moves by c·⅓∮n dA, the quadrature residue above.
+    // which moves by c·⅓∮n dA, the quadrature residue above. Measured (temporary
+    // print of the relative differences, `cargo test --release --test assembly`):
+    // |∑∇V|/|∇V| 1.3e-7; bending 2.1e-14, strain 3.4e-15, area 1.7e-16, volume 0
+    // rotated and 3.0e-8 translated. The energy bounds were 1e-11, 1e-11, 1e-12, 1e-12.
     let rot = Rotation3::from_euler_angles(0.3, -1.1, 2.0);
     let shift = Vector3::new(0.4, -2.0, 1.5);
     let a = v.energies(&x);
     for (moved, volume_tol) in [
-        (x.iter().map(|p| rot * p).collect::<Vec<_>>(), 1e-12),
+        (x.iter().map(|p| rot * p).collect::<Vec<_>>(), 1e-14),
         (x.iter().map(|p| p + shift).collect::<Vec<_>>(), 1e-7),
     ] {
         let b = v.energies(&moved);
         for (p, q, name, tol) in [
-            (a.bending, b.bending, "bending", 1e-11),
-            (a.strain, b.strain, "strain", 1e-11),
-            (a.fluid_area, b.fluid_area, "area", 1e-12),
+            (a.bending, b.bending, "bending", 2e-13),
+            (a.strain, b.strain, "strain", 3e-14),
+            (a.fluid_area, b.fluid_area, "area", 2e-15),
             (a.volume, b.volume, "volume", volume_tol),
         ] {
             assert!((p - q).abs() < tol * p.abs(), "{name}: {p} vs {q}");

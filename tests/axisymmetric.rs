@@ -72,18 +72,29 @@ fn sphere_limit() {
                 s.pressure
             );
             assert!(s.energy > 1.0);
-            assert!((slope - 2.0).abs() < d.sqrt(), "{b:?} {slope}");
+            // The √(1 − v̄) corrections' coefficients, measured (temporary print of
+            // |Δ|/√(1 − v̄), `cargo test --release --test axisymmetric sphere_limit`):
+            // slope 0.48–0.50, tension 2.08–2.34, pressure 4.30–4.54 on both branches,
+            // converging as v̄ → 1. Asserted within ±0.1, ±0.4, ±0.5 of 0.49, 2.2, 4.4
+            // (a factor 3 on either correction fails; the old bounds 1, 3, 6 let a
+            // doubled one pass).
+            let coefficient = |x: f64| x.abs() / d.sqrt();
             assert!(
-                (s.tension + 6.0).abs() < 3.0 * d.sqrt(),
+                (coefficient(slope - 2.0) - 0.49).abs() < 0.1,
+                "{b:?} {slope}"
+            );
+            assert!(
+                (coefficient(s.tension + 6.0) - 2.2).abs() < 0.4,
                 "{b:?} {}",
                 s.tension
             );
             assert!(
-                (s.pressure + 12.0).abs() < 6.0 * d.sqrt(),
+                (coefficient(s.pressure + 12.0) - 4.4).abs() < 0.5,
                 "{b:?} {}",
                 s.pressure
             );
-            assert!((2.0 * s.tension - s.pressure * s.vbar).abs() < 1e-8);
+            // The reported multipliers come from one λ: exact (measured 0; was 1e-8).
+            assert!((2.0 * s.tension - s.pressure * s.vbar).abs() < 1e-12);
         }
         // The sign of the √(1 − v̄) correction tells the branches apart.
         let sign = if b == Branch::Prolate { 1.0 } else { -1.0 };
@@ -128,19 +139,23 @@ fn energy_converges_spectrally_with_resolution() {
 fn multipliers_satisfy_identities_and_shape_equation() {
     for b in BRANCHES {
         for s in branch(b, &TABLE_VBARS, 32).unwrap() {
+            // Measured over the table (temporary print, `cargo test --release --test
+            // axisymmetric multipliers`): 2γ̄ − P̄v̄ = 0; KKT residual ≤ 1.9e-14, its
+            // multipliers within 4.1e-14 (γ̄) and 2.5e-14 (P̄) relative of the
+            // reported ones, its own 2γ̄ − P̄v̄ ≤ 1.7e-13. The bounds were 1e-8 and 1e-12.
             let id = 2.0 * s.tension - s.pressure * s.vbar;
-            assert!(id.abs() < 1e-8, "{b:?} v̄ = {}: 2γ̄ − P̄v̄ = {id:e}", s.vbar);
+            assert!(id.abs() < 1e-12, "{b:?} v̄ = {}: 2γ̄ − P̄v̄ = {id:e}", s.vbar);
             let kkt = s.full_kkt().unwrap();
-            assert!(kkt.relative_residual < 1e-12, "{b:?} {kkt:?}");
+            assert!(kkt.relative_residual < 1e-13, "{b:?} {kkt:?}");
             assert!(
-                (kkt.tension - s.tension).abs() < 1e-8 * s.tension.abs(),
+                (kkt.tension - s.tension).abs() < 2e-13 * s.tension.abs(),
                 "{kkt:?}"
             );
             assert!(
-                (kkt.pressure - s.pressure).abs() < 1e-8 * s.pressure.abs(),
+                (kkt.pressure - s.pressure).abs() < 2e-13 * s.pressure.abs(),
                 "{kkt:?}"
             );
-            assert!((2.0 * kkt.tension - kkt.pressure * s.vbar).abs() < 1e-8);
+            assert!((2.0 * kkt.tension - kkt.pressure * s.vbar).abs() < 1e-12);
             let shape = s.shape_equation_residual().unwrap();
             assert!(
                 shape < 1e-10,
@@ -153,7 +168,9 @@ fn multipliers_satisfy_identities_and_shape_equation() {
 
 /// P̄ = 6 dĒ/dv̄ (A fixed: dE/dV = P, and Ē = E/8π, v̄ = 3V/4π at R = 1), by
 /// Richardson-extrapolated central differences of neighbouring solutions: O(h⁴),
-/// ~1e-10 relative at h = 2e-3, far below the 1e-7 tolerance.
+/// ~1e-10 relative at h = 2e-3: measured 8.9e-13 to 7.4e-10 over the six points
+/// (the printed rel, `cargo test --release --test axisymmetric pressure -- --nocapture`),
+/// asserted below 5e-9 (was 1e-7).
 #[test]
 fn pressure_is_six_times_the_energy_slope() {
     let h = 2e-3;
@@ -170,7 +187,7 @@ fn pressure_is_six_times_the_energy_slope() {
                 s[2].pressure,
                 6.0 * slope
             );
-            assert!(rel < 1e-7, "{b:?} v̄ = {v}: {rel:e}");
+            assert!(rel < 5e-9, "{b:?} v̄ = {v}: {rel:e}");
         }
     }
 }
@@ -246,7 +263,9 @@ fn meridian_samples_are_consistent() {
             .windows(2)
             .map(|w| PI * (w[0][0] + w[1][0]) * ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])))
             .sum();
-        assert!((area / (4.0 * PI) - 1.0).abs() < 1e-3, "{b:?} area {area}");
+        // Measured −1.4e-5 (oblate), −1.5e-5 (prolate), temporary print of
+        // area/4π − 1, `cargo test --release --test axisymmetric`; was 1e-3.
+        assert!((area / (4.0 * PI) - 1.0).abs() < 1e-4, "{b:?} area {area}");
         let height = m.iter().fold(0.0f64, |h, p| h.max(p[1])) * 2.0;
         let diameter = m.iter().fold(0.0f64, |d, p| d.max(p[0])) * 2.0;
         assert_eq!(height > diameter, b == Branch::Prolate);

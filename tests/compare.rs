@@ -101,7 +101,14 @@ fn prolate_and_oblate_energies_cross_between_their_bracketing_states() {
     assert_eq!(crossings.len(), 1, "{summary}");
     let x = &crossings[0];
     let vbar = number(x, "vbar");
-    assert!((vbar - 0.652).abs() < 0.005, "level-2 crossing at {vbar}");
+    // Against the axisymmetric reference's converged crossing, 0.6510764838
+    // (tests/axisymmetric.rs), not Seifert et al.'s three digits (0.652): measured
+    // 0.6512460 at level 2 (temporary print, `cargo test --release --test compare`),
+    // 1.7e-4 off; asserted to 1e-3 (was 0.652 ± 0.005).
+    assert!(
+        (vbar - 0.651_076_483_8).abs() < 1e-3,
+        "level-2 crossing at {vbar}"
+    );
     // Between the bracketing states of both branches, which are neighbours.
     let (vb, eb, _) = columns(&oblate);
     for (branch, v) in [("a", &va), ("b", &vb)] {
@@ -132,7 +139,8 @@ fn prolate_and_oblate_energies_cross_between_their_bracketing_states() {
     assert!(pa[ka0] < number(x, "pressure_a") && number(x, "pressure_a") < pa[ka1]);
     // The chord estimate is the spacing's order squared, a bound not an error.
     let uncertainty = number(x, "vbar_uncertainty");
-    assert!(uncertainty > 0.0 && uncertainty < 1e-3, "{x}");
+    // Measured 7.5e-5 (same print); was below 1e-3.
+    assert!(uncertainty > 0.0 && uncertainty < 5e-4, "{x}");
     assert!(summary["lower"].is_null());
 
     // Swapping the runs swaps the roles, not the crossing.

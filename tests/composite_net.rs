@@ -138,8 +138,10 @@ fn the_solid_is_refined_and_the_far_fluid_coarse() {
         sum / count as f64
     };
     let h = built.stats.rim_spacing;
+    // Measured 2.2e-3 off h; far fluid edges 3.05 h (temporary print,
+    // `cargo test --release --test composite_net`). Was 0.15.
     assert!(
-        (mean_edge(true) / h - 1.0).abs() < 0.15,
+        (mean_edge(true) / h - 1.0).abs() < 2e-2,
         "solid edges {} vs h = {h}",
         mean_edge(true)
     );
@@ -181,7 +183,8 @@ fn best_symmetric_fraction(mesh: &TriMesh, n: usize) -> f64 {
 #[test]
 fn no_rotation_about_the_axis_maps_the_net_onto_itself() {
     let mesh = net(0.15, 48, 7);
-    assert!(best_symmetric_fraction(&mesh, 48) < 0.05);
+    // Measured 0: no vertex off the rim strip is carried onto another (was < 0.05).
+    assert!(best_symmetric_fraction(&mesh, 48) < 0.01);
     // The centre of the solid is a regular vertex, not a five-fold pole.
     let topology = mesh.topology();
     let centre = (0..mesh.n_vertices() as u32)
@@ -270,8 +273,9 @@ fn labels_that_are_not_one_disc_are_refused_on_reading() {
 }
 
 #[test]
-fn the_flat_reference_of_a_net_is_the_round_disc_to_second_order() {
-    // The limit rim's radial deviation and the area error against h = 2πW/N.
+fn the_flat_reference_of_a_net_is_the_round_disc_to_fourth_order() {
+    // The limit rim's radial deviation and the area error against h = 2πW/N: O(h²)
+    // guaranteed (src/mesh/composite.rs), O(h⁴) observed.
     let phi = 0.15;
     let figures: Vec<(f64, RimFidelity)> = [24usize, 48, 96]
         .iter()
@@ -294,7 +298,9 @@ fn the_flat_reference_of_a_net_is_the_round_disc_to_second_order() {
     for w in figures.windows(2) {
         let ((h0, f0), (h1, f1)) = (&w[0], &w[1]);
         let order = (f0.max_radial_deviation / f1.max_radial_deviation).ln() / (h0 / h1).ln();
-        assert!(order > 1.8, "rim deviation order {order}: {f0:?} → {f1:?}");
+        // Measured 4.01 and 4.02 (temporary print, `cargo test --release --test
+        // composite_net`): the limit rim deviates from the circle at O(h⁴). Was 1.8.
+        assert!(order > 3.5, "rim deviation order {order}: {f0:?} → {f1:?}");
         // A_s0 is the quadrature of the limit surface inside that rim: πW² up to the
         // composite rule's relative error on the extraordinary elements, which does not
         // shrink with h (a few 1e-6, validation/COMPOSITE_NETS.md).
@@ -302,7 +308,8 @@ fn the_flat_reference_of_a_net_is_the_round_disc_to_second_order() {
             (f1.reference_area / f1.disc_area - 1.0).abs() < 1e-5,
             "{f1:?}"
         );
-        assert!(f1.max_height_deviation < 1e-12);
+        // Measured 2.2e-16 (was 1e-12).
+        assert!(f1.max_height_deviation < 1e-14);
     }
 }
 

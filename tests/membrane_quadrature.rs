@@ -268,7 +268,9 @@ fn a_level_3_composite_converges_with_the_reduced_membrane() {
     assert_eq!(eq.n_neg, 0);
     let e = v.energies(&eq.state.x);
     let solid = v.solid.as_ref().unwrap();
-    assert!((e.solid_area / solid.reference_area - 1.0).abs() < 1e-2);
+    // Measured −1.65e-3 (temporary print, `cargo test --release --test
+    // membrane_quadrature level_3`); was 1e-2.
+    assert!((e.solid_area / solid.reference_area - 1.0).abs() < 5e-3);
     println!(
         "level 3 reduced: {steps} steps, Ē = {:.6}, E_strain = {:.3e}",
         v.reduced.energy(e.bending + e.strain),

@@ -183,11 +183,15 @@ fn icosphere_level_out_of_range_names_the_field() {
 fn icosphere_quality_is_good() {
     for level in 1..=5u32 {
         let q = MeshQuality::of(&icosphere(level).unwrap());
+        // Measured on levels 1–5 (temporary print of q, `cargo test --release --test
+        // mesh icosphere_quality`): angles 54.006°–71.988°, edge ratio 1.131–1.195,
+        // approaching the limits of the icosahedron's subdivided faces. Were 50°, 75°
+        // and 1.25.
         assert!(
-            q.min_angle_deg > 50.0 && q.max_angle_deg < 75.0,
+            q.min_angle_deg > 53.5 && q.max_angle_deg < 72.5,
             "level {level}: {q:?}"
         );
-        assert!(q.edge_length_ratio < 1.25, "level {level}: {q:?}");
+        assert!(q.edge_length_ratio < 1.2, "level {level}: {q:?}");
     }
 }
 
@@ -794,8 +798,10 @@ fn solid_boundary_is_one_counter_clockwise_loop_on_the_cap_circle() {
             let (shortest, longest) = steps.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &s| {
                 (lo.min(s), hi.max(s))
             });
+            // Measured 1.0000002–1.227 over levels 3–5 and Φ = 0.03, 0.15, 0.3
+            // (temporary print, `cargo test --release --test mesh`); was 2.0.
             assert!(
-                longest / shortest < 2.0,
+                longest / shortest < 1.4,
                 "level {level} phi {phi}: spacing ratio {}",
                 longest / shortest
             );
