@@ -580,6 +580,12 @@ fn folds_are_located_to_the_stated_tolerance_against_a_tighter_run() {
         "{}",
         fine.lambda
     );
+    // The tight run's own estimate is within its own tolerance.
+    assert!(
+        fine.lambda_error <= tight.locate.lambda_tolerance,
+        "{}",
+        fine.lambda_error
+    );
 }
 
 /// Block elimination next to a singular G_u, with and without one refinement step.
@@ -856,4 +862,375 @@ fn a_residual_floor_within_the_band_is_converged_and_one_above_it_is_not() {
         run(floor / 30.0).is_err(),
         "a floor 30x the tolerance must fail"
     );
+}
+
+/// `(u² + λ, s(u)·v)`: the fold of u² + λ with a second unknown whose eigenvalue
+/// s(u) is −1 (a count of one more throughout: 2 → 1 across the fold) or u (crossing
+/// zero at the fold itself: 2 → 0). Symmetric at v = 0, the branch followed.
+struct FoldWithSecondMode {
+    crosses_at_the_fold: bool,
+}
+
+impl DenseSystem for FoldWithSecondMode {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn residual(&self, u: &[f64], lambda: f64, out: &mut [f64]) {
+        out[0] = u[0] * u[0] + lambda;
+        out[1] = self.second(u[0]) * u[1];
+    }
+    fn jacobian(&self, u: &[f64], _: f64) -> nalgebra::DMatrix<f64> {
+        nalgebra::DMatrix::from_row_slice(2, 2, &[2.0 * u[0], 0.0, 0.0, self.second(u[0])])
+    }
+    fn d_lambda(&self, _: &[f64], _: f64, out: &mut [f64]) {
+        out.copy_from_slice(&[1.0, 0.0]);
+    }
+}
+
+impl FoldWithSecondMode {
+    fn second(&self, u: f64) -> f64 {
+        if self.crosses_at_the_fold {
+            u
+        } else {
+            -1.0
+        }
+    }
+}
+
+#[test]
+fn a_fold_changes_the_count_by_one_from_any_count_and_more_is_unresolved() {
+    let run = |crosses_at_the_fold| {
+        let mut problem = Dense::new(FoldWithSecondMode {
+            crosses_at_the_fold,
+        });
+        trace(
+            &mut problem,
+            Settings {
+                lambda_min: -1.0,
+                ..settings()
+            },
+            &[-1.0, 0.0],
+            -1.0,
+        )
+    };
+    // 2 → 1: the fold's own change, from a count other than zero.
+    let t = run(false);
+    assert_eq!(t.folds.len(), 1);
+    assert!(t.folds[0].located && t.folds[0].lambda.abs() < 5e-14);
+    assert_eq!(
+        (t.folds[0].n_neg_before, t.folds[0].n_neg_after),
+        (Some(2), Some(1))
+    );
+    assert!(t.unresolved.is_empty(), "{:?}", t.unresolved);
+    assert!(t.branch_points.is_empty());
+    // 2 → 0: a second eigenvalue crossing at the fold is reported as unresolved, at
+    // the fold's step, and not located as a branch point.
+    let t = run(true);
+    assert_eq!(t.folds.len(), 1);
+    assert!(t.branch_points.is_empty());
+    assert_eq!(t.unresolved.len(), 1, "{:?}", t.unresolved);
+    let change = &t.unresolved[0];
+    assert_eq!((change.indicator_before, change.indicator_after), (2, 0));
+    assert_eq!(change.step, t.folds[0].step);
+    assert!(change.lambda_before < 0.0 && change.lambda_after < 0.0);
+}
+
+/// A factorization of u² + λ's G_u, seen from the last accepted state a: its
+/// σ = ⟨t_a, x − x_a⟩ (every point of one correction has the same σ), u, and whether
+/// it was made to fail.
+#[derive(Clone, Copy, Debug)]
+struct Factorization {
+    anchor_step: usize,
+    sigma: f64,
+    u: f64,
+    failed: bool,
+}
+
+/// u² + λ whose factorization fails at the first point of a correction near the fold
+/// (|u| < `near` there: the predictor, at a new σ) unless the previous new point failed,
+/// so that each point fails once and its retry (a new σ) does not; with `always`,
+/// every new point there fails. This is what an exactly singular G_u does where a
+/// secant step of the fold search lands on the fold. A σ seen before never fails (the
+/// located point's null vectors are computed there again).
+struct FailingNearTheFold {
+    inner: Dense<Fold>,
+    near: f64,
+    always: bool,
+    anchor: (usize, [f64; 2], [f64; 2]),
+    seen: Vec<f64>,
+    last_failed: bool,
+    log: Vec<Factorization>,
+}
+
+impl FailingNearTheFold {
+    fn new(near: f64, always: bool) -> Self {
+        FailingNearTheFold {
+            inner: Dense::new(Fold),
+            near,
+            always,
+            anchor: (0, [f64::NAN; 2], [f64::NAN; 2]),
+            seen: Vec::new(),
+            last_failed: false,
+            log: Vec::new(),
+        }
+    }
+}
+
+impl ContinuationProblem for FailingNearTheFold {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn residual(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.inner.residual(u, lambda, out)
+    }
+    fn prepare(&mut self, u: &[f64], lambda: f64) -> Result<InertiaInfo> {
+        let (anchor_step, x, t) = self.anchor;
+        let sigma = t[0] * (u[0] - x[0]) + t[1] * (lambda - x[1]);
+        let new = !self.seen.iter().any(|s| (s - sigma).abs() < 1e-13);
+        let mut failed = false;
+        if new {
+            self.seen.push(sigma);
+            failed = u[0].abs() < self.near && (self.always || !self.last_failed);
+            self.last_failed = failed;
+        }
+        self.log.push(Factorization {
+            anchor_step,
+            sigma,
+            u: u[0],
+            failed,
+        });
+        if failed {
+            return Err("G_u made singular near the fold".into());
+        }
+        self.inner.prepare(u, lambda)
+    }
+    fn solve(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
+        self.inner.solve(rhs, k)
+    }
+    fn apply_jacobian(&mut self, v: &[f64], out: &mut [f64]) -> Result<()> {
+        self.inner.apply_jacobian(v, out)
+    }
+    fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.inner.d_residual_d_parameter(u, lambda, out)
+    }
+    fn accepted(&mut self, state: &AcceptedState<'_>) -> Result<ProblemChange> {
+        self.anchor = (
+            state.step,
+            [state.u[0], state.lambda],
+            [state.tangent_u[0], state.tangent_lambda],
+        );
+        self.seen.clear();
+        Ok(ProblemChange::Unchanged)
+    }
+}
+
+/// The fold search's evaluations, in order, as (σ, u, whether its first factorization
+/// failed), from the log of the fold's step (a = its previous state): the points
+/// after the last one at b's σ, which the corrector's hyperplane makes the step's ds.
+fn fold_search(problem: &FailingNearTheFold, a_step: usize, sigma_b: f64) -> Vec<(f64, f64, bool)> {
+    let log: Vec<_> = problem
+        .log
+        .iter()
+        .filter(|f| f.anchor_step == a_step)
+        .collect();
+    let start = log
+        .iter()
+        .rposition(|f| (f.sigma - sigma_b).abs() < 1e-12)
+        .expect("b's correction is in the log");
+    let mut points: Vec<(f64, f64, bool)> = Vec::new();
+    for f in &log[start + 1..] {
+        match points.last_mut() {
+            Some(p) if (p.0 - f.sigma).abs() < 1e-13 => p.1 = f.u,
+            _ => points.push((f.sigma, f.u, f.failed)),
+        }
+    }
+    points
+}
+
+#[test]
+fn a_search_point_whose_factorization_fails_is_retried_towards_the_middle() {
+    let settings = Settings {
+        lambda_min: -1.0,
+        ..settings()
+    };
+    let mut problem = FailingNearTheFold::new(3e-2, false);
+    let t = trace(&mut problem, settings, &[-1.0], -1.0);
+    assert_eq!(t.folds.len(), 1);
+    let fold = &t.folds[0];
+    // Located to the stated λ tolerance (1e-9; the exact fold is at λ = 0).
+    assert!(fold.located, "{fold:?}");
+    assert!(fold.lambda.abs() <= 1e-9, "fold at λ = {}", fold.lambda);
+    assert_eq!(t.stop, StopReason::ParameterBound);
+    // Replay the bracket [σ_lo, σ_hi] = [0, σ_b]: a point is on a's side while u < 0
+    // (dλ/ds > 0 there). Each failed point is followed by its retry, moved by 0.1 %
+    // of the bracket towards its middle.
+    let b = t.states.iter().position(|s| s.step == fold.step).unwrap();
+    let (sa, sb) = (&t.states[b - 1], &t.states[b]);
+    assert!(t.solutions[b - 1][0] < 0.0 && t.solutions[b][0] > 0.0);
+    let points = fold_search(&problem, sa.step, sb.arclength - sa.arclength);
+    let (mut lo, mut hi) = (0.0, sb.arclength - sa.arclength);
+    // Retries from below and from above the middle.
+    let mut retried = [0, 0];
+    let mut evaluated = points.iter();
+    while let Some(&(sigma, u, failed)) = evaluated.next() {
+        let (sigma, u) = if failed {
+            let &(retry, u, retry_failed) = evaluated.next().expect("a retry follows");
+            assert!(!retry_failed);
+            let above = sigma > 0.5 * (lo + hi);
+            let expected = sigma + if above { -1e-3 } else { 1e-3 } * (hi - lo);
+            assert!(
+                (retry - expected).abs() <= 1e-9 * (hi - lo),
+                "failed at {sigma} in [{lo}, {hi}]: retried at {retry}, not {expected}"
+            );
+            retried[usize::from(above)] += 1;
+            (retry, u)
+        } else {
+            (sigma, u)
+        };
+        assert!(lo < sigma && sigma < hi, "{sigma} outside [{lo}, {hi}]");
+        if u < 0.0 {
+            lo = sigma;
+        } else {
+            hi = sigma;
+        }
+    }
+    // Both directions were exercised (if not, the injected failures must move).
+    assert!(
+        retried[0] > 0 && retried[1] > 0,
+        "retries from below and above the middle: {retried:?}, search {points:?}"
+    );
+    // When the retries fail too, the search ends there unlocated and the trace goes on.
+    let mut problem = FailingNearTheFold::new(1e-3, true);
+    let t = trace(&mut problem, settings, &[-1.0], -1.0);
+    assert_eq!(t.folds.len(), 1);
+    let fold = &t.folds[0];
+    assert!(!fold.located);
+    // Its first point failed with both retries: the best end of the step is kept.
+    assert_eq!(fold.iterations, 1, "{fold:?}");
+    let b = t.states.iter().position(|s| s.step == fold.step).unwrap();
+    assert!(
+        [t.states[b - 1].lambda, t.states[b].lambda].contains(&fold.lambda),
+        "{fold:?}"
+    );
+    assert_eq!(t.stop, StopReason::ParameterBound);
+}
+
+/// `G = k u² + λ`: the fold at (0, 0), λ = −k u², curvature |d²λ/ds²| = 2k there.
+struct Parabola {
+    k: f64,
+}
+
+impl DenseSystem for Parabola {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn residual(&self, u: &[f64], lambda: f64, out: &mut [f64]) {
+        out[0] = self.k * u[0] * u[0] + lambda;
+    }
+    fn jacobian(&self, u: &[f64], _: f64) -> nalgebra::DMatrix<f64> {
+        nalgebra::DMatrix::from_element(1, 1, 2.0 * self.k * u[0])
+    }
+    fn d_lambda(&self, _: &[f64], _: f64, out: &mut [f64]) {
+        out[0] = 1.0;
+    }
+}
+
+/// The located fold of k u² + λ traced from u0 (on the branch) through the fold and
+/// back to λ0, with the arclength weight `w_lambda` on λ.
+fn parabola_fold(k: f64, w_lambda: f64, u0: f64, locate: LocateSettings) -> SpecialPoint {
+    let lambda0 = -k * u0 * u0;
+    let t = trace(
+        &mut WeightedLambda {
+            inner: Dense::new(Parabola { k }),
+            w_lambda,
+        },
+        Settings {
+            lambda_min: lambda0,
+            locate,
+            ..settings()
+        },
+        &[u0],
+        lambda0,
+    );
+    assert_eq!(t.folds.len(), 1);
+    assert_eq!(t.stop, StopReason::ParameterBound);
+    let fold = t.folds[0].clone();
+    assert!(fold.located, "{locate:?}: {fold:?}");
+    println!(
+        "k = {k}, w_λ = {w_lambda}, {locate:?}: λ = {:e}, u = {:e}, dλ/ds = {:e}, λ error estimate {:e}, {} evaluations",
+        fold.lambda, fold.u[0], fold.test_function, fold.lambda_error, fold.iterations
+    );
+    fold
+}
+
+/// Each of the fold search's three stopping criteria (`LocateSettings`) stops it on
+/// its own, the other two set out of reach: |dλ/ds| below its tolerance, the bracket
+/// shorter than its, or the estimated λ error below its. Each result is checked
+/// against the criterion that stopped it and against the exact fold (0, 0).
+#[test]
+fn each_fold_criterion_stops_the_search_on_its_own() {
+    let out_of_reach = 1e-300;
+    let locate = |test, arclength, lambda| LocateSettings {
+        test_tolerance: test,
+        arclength_tolerance: arclength,
+        lambda_tolerance: lambda,
+        max_iterations: 100,
+        ..LocateSettings::default()
+    };
+    // |dλ/ds| (w_λ = 1): the located point's own test function; λ = −u² to the
+    // corrector's tolerance (1e-10).
+    let f = parabola_fold(1.0, 1.0, -1.0, locate(1e-10, out_of_reach, out_of_reach));
+    assert!(f.test_function.abs() <= 1e-10, "{f:?}");
+    assert!(f.u[0].abs() <= 1e-10 && f.lambda.abs() <= 1e-10, "{f:?}");
+    // Scaled by √w_λ (dimensionless): with w_λ = 10⁶ the tolerance on dλ/ds itself is
+    // a thousand times smaller.
+    let f = parabola_fold(1.0, 1e6, -1e-2, locate(1e-10, out_of_reach, out_of_reach));
+    assert!(f.test_function.abs() * 1e3 <= 1e-10, "{f:?}");
+    // The bracket: the fold (u = 0, σ within the bracket) within its length of the point.
+    let f = parabola_fold(1.0, 1.0, -1.0, locate(out_of_reach, 1e-10, out_of_reach));
+    assert!(f.u[0].abs() <= 1e-10, "{f:?}");
+    // The λ error estimate f²/2|λ''|, on a curvature 2k = 10 (not 2 + 2 = 2·2), and the
+    // true λ error within it.
+    let f = parabola_fold(5.0, 1.0, -1.0, locate(out_of_reach, out_of_reach, 1e-9));
+    assert!(f.lambda_error <= 1e-9, "{f:?}");
+    assert!(f.lambda.abs() <= 1e-9, "{f:?}");
+    assert!(
+        (f.lambda_error / f.lambda.abs() - 1.0).abs() < 0.1,
+        "estimate {} for the error {}",
+        f.lambda_error,
+        f.lambda.abs()
+    );
+}
+
+/// A dense system with the arclength weight `w_lambda` on λ.
+struct WeightedLambda<S> {
+    inner: Dense<S>,
+    w_lambda: f64,
+}
+
+impl<S: DenseSystem> ContinuationProblem for WeightedLambda<S> {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn residual(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.inner.residual(u, lambda, out)
+    }
+    fn prepare(&mut self, u: &[f64], lambda: f64) -> Result<InertiaInfo> {
+        self.inner.prepare(u, lambda)
+    }
+    fn solve(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
+        self.inner.solve(rhs, k)
+    }
+    fn apply_jacobian(&mut self, v: &[f64], out: &mut [f64]) -> Result<()> {
+        self.inner.apply_jacobian(v, out)
+    }
+    fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
+        self.inner.d_residual_d_parameter(u, lambda, out)
+    }
+    fn scaling(&self) -> Scaling {
+        Scaling {
+            u: vec![1.0],
+            lambda: self.w_lambda,
+        }
+    }
 }
