@@ -1234,3 +1234,118 @@ impl<S: DenseSystem> ContinuationProblem for WeightedLambda<S> {
         }
     }
 }
+
+/// Five decoupled modes, `G_i = μ_i u_i + u_i³` (the gradient of Σ ½μ_i u_i² + ¼u_i⁴),
+/// μ = (λ − 1, −0.3, −0.2, 0.004, −0.004): a pitchfork of mode 0 at λ = 1 on the
+/// trivial branch u = 0, where the count falls 4 → 3, while two eigenvalues ±0.004
+/// lie nearer zero than the crossing one at every step's ends (|λ − 1| ≥ 0.004).
+struct CrowdedPitchfork;
+
+const CROWD: [f64; 4] = [-0.3, -0.2, 0.004, -0.004];
+
+impl CrowdedPitchfork {
+    fn mu(lambda: f64) -> [f64; 5] {
+        [lambda - 1.0, CROWD[0], CROWD[1], CROWD[2], CROWD[3]]
+    }
+}
+
+impl DenseSystem for CrowdedPitchfork {
+    fn dim(&self) -> usize {
+        5
+    }
+    fn residual(&self, u: &[f64], lambda: f64, out: &mut [f64]) {
+        for ((o, x), m) in out.iter_mut().zip(u).zip(Self::mu(lambda)) {
+            *o = m * x + x * x * x;
+        }
+    }
+    fn jacobian(&self, u: &[f64], lambda: f64) -> nalgebra::DMatrix<f64> {
+        let mu = Self::mu(lambda);
+        nalgebra::DMatrix::from_fn(5, 5, |i, j| {
+            if i == j {
+                mu[i] + 3.0 * u[i] * u[i]
+            } else {
+                0.0
+            }
+        })
+    }
+    fn d_lambda(&self, u: &[f64], _: f64, out: &mut [f64]) {
+        out.fill(0.0);
+        out[0] = u[0];
+    }
+}
+
+/// The branch point of [`CrowdedPitchfork`], found on the inertia of `G_u` (`own`
+/// false) or on the problem's own spectrum, with the location settings `locate`.
+fn crowded_branch_point(own: bool, locate: LocateSettings) -> SpecialPoint {
+    let mut problem = Spurious {
+        dense: Dense::new(CrowdedPitchfork),
+        spurious_at: f64::INFINITY,
+        own_stability: own,
+    };
+    let t = trace(
+        &mut problem,
+        Settings {
+            lambda_max: 1.5,
+            locate,
+            ..settings()
+        },
+        &[0.0; 5],
+        0.5,
+    );
+    assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
+    let bp = t.branch_points[0].clone();
+    println!(
+        "own {own}, {locate:?}: λ − 1 = {:e}, {} evaluations",
+        bp.lambda - 1.0,
+        bp.iterations
+    );
+    assert!(bp.located, "{bp:?}");
+    assert_eq!((bp.n_neg_before, bp.n_neg_after), (Some(4), Some(3)));
+    let phi = &bp.null_vectors[0];
+    assert!((phi.vector[0].abs() - 1.0).abs() < 1e-9, "{phi:?}");
+    bp
+}
+
+/// The crossing eigenvalue is followed by its index, not as the one nearest zero,
+/// from a block (or the problem's spectrum) large enough to hold it: on the exactly
+/// linear μ₀ = λ − 1 the secant lands on the root at once, where the eigenvalues
+/// nearest zero (±0.004) would leave only bisection by the count.
+#[test]
+fn a_branch_point_among_eigenvalues_nearer_zero_is_found_by_the_secant() {
+    for own in [false, true] {
+        let bp = crowded_branch_point(own, LocateSettings::default());
+        assert!((bp.lambda - 1.0).abs() <= 1e-9, "{bp:?}");
+        // Measured 7 evaluations either way (`cargo test --release --test continuation
+        // nearer_zero -- --nocapture`), λ − 1 = −1.1e-16; bisection from a step's
+        // λ-width (≥ 0.02) to 1e-9 takes ≥ 25.
+        assert!(bp.iterations <= 10, "{} evaluations", bp.iterations);
+    }
+}
+
+/// Each of the branch-point search's two stopping criteria stops it on its own: the
+/// bracket's λ-width, or its arclength, the other one out of reach.
+#[test]
+fn each_branch_point_criterion_stops_the_search_on_its_own() {
+    let out_of_reach = 1e-300;
+    let locate = |lambda, arclength| LocateSettings {
+        lambda_tolerance: lambda,
+        arclength_tolerance: arclength,
+        max_iterations: 200,
+        ..LocateSettings::default()
+    };
+    // Measured 7 evaluations in all four (printed), as with both criteria: the secant
+    // point is kept just inside the criterion that applies, so that the root, hit at
+    // once, is followed by one point just across it.
+    for own in [false, true] {
+        let bp = crowded_branch_point(own, locate(1e-9, out_of_reach));
+        assert!(
+            bp.lambda_error <= 1e-9 && (bp.lambda - 1.0).abs() <= 1e-9,
+            "{bp:?}"
+        );
+        assert!(bp.iterations <= 10, "{} evaluations", bp.iterations);
+        let bp = crowded_branch_point(own, locate(out_of_reach, 1e-10));
+        // dλ/ds ≤ 1 on the trivial branch: the λ-error within the arclength's.
+        assert!((bp.lambda - 1.0).abs() <= 1e-10, "{bp:?}");
+        assert!(bp.iterations <= 10, "{} evaluations", bp.iterations);
+    }
+}
