@@ -1349,3 +1349,29 @@ fn each_branch_point_criterion_stops_the_search_on_its_own() {
         assert!(bp.iterations <= 10, "{} evaluations", bp.iterations);
     }
 }
+
+/// When the search for the first of two crossings in one step runs out of
+/// evaluations, the step's localization ends there: one unlocated point, not a second
+/// search started from an unconverged bracket.
+#[test]
+fn an_unconverged_first_crossing_ends_the_steps_localization() {
+    let split = 1e-3;
+    let mut problem = Dense::new(SplitPair { mu: [0.0, split] });
+    let s = Settings {
+        ds: 0.1,
+        ds_max: 0.25,
+        lambda_max: 0.5,
+        null_space_dimension: 2,
+        locate: LocateSettings {
+            max_iterations: 1,
+            ..LocateSettings::default()
+        },
+        ..settings()
+    };
+    let t = trace(&mut problem, s, &[0.0, 0.0], -0.47);
+    assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
+    let bp = &t.branch_points[0];
+    assert!(!bp.located && bp.iterations == 1, "{bp:?}");
+    assert_eq!(bp.n_neg_before, Some(2));
+    assert_eq!(t.stop, StopReason::ParameterBound);
+}
