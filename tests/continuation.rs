@@ -61,7 +61,23 @@ fn fold_is_located_and_passed() {
     assert!(fold.lambda.abs() < 5e-14, "fold at λ = {}", fold.lambda);
     assert!(fold.u[0].abs() < 5e-7, "fold at u = {}", fold.u[0]);
     assert_eq!((fold.n_neg_before, fold.n_neg_after), (Some(1), Some(0)));
+    assert_eq!(
+        (fold.det_sign_before, fold.det_sign_after),
+        (Some(-1), Some(1))
+    );
     assert!((fold.null_vectors[0].vector[0] - 1.0).abs() < 1e-12);
+    // Its pseudo-arclength lies between its step's states', near the length of
+    // λ = −u² from u = −1 to 0, √5/2 + asinh(2)/4 = 1.478943 (the sum of the steps'
+    // projections on their tangents falls short by O(ds²): measured 1.47716, printed
+    // by a temporary print).
+    let b = t.states.iter().position(|s| s.step == fold.step).unwrap();
+    assert!(t.states[b - 1].arclength < fold.arclength && fold.arclength < t.states[b].arclength);
+    let length = 5f64.sqrt() / 2.0 + 2f64.asinh() / 4.0;
+    assert!(
+        (fold.arclength - length).abs() < 5e-3,
+        "{} against {length}",
+        fold.arclength
+    );
     // Through the fold and down the other side.
     assert_eq!(t.stop, StopReason::ParameterBound);
     let (last, u_last) = (t.states.last().unwrap(), t.solutions.last().unwrap()[0]);
@@ -1275,32 +1291,42 @@ impl DenseSystem for CrowdedPitchfork {
 }
 
 /// The branch point of [`CrowdedPitchfork`], found on the inertia of `G_u` (`own`
-/// false) or on the problem's own spectrum, with the location settings `locate`.
-fn crowded_branch_point(own: bool, locate: LocateSettings) -> SpecialPoint {
+/// false) or on the problem's own spectrum, with the location settings `locate`,
+/// traced up from λ = 0.5 (the count falls 4 → 3) or down from 1.5 (it rises 3 → 4).
+fn crowded_branch_point(own: bool, down: bool, locate: LocateSettings) -> SpecialPoint {
     let mut problem = Spurious {
         dense: Dense::new(CrowdedPitchfork),
         spurious_at: f64::INFINITY,
         own_stability: own,
     };
-    let t = trace(
-        &mut problem,
-        Settings {
-            lambda_max: 1.5,
-            locate,
-            ..settings()
-        },
-        &[0.0; 5],
-        0.5,
-    );
+    let settings = Settings {
+        lambda_min: 0.5,
+        lambda_max: 1.5,
+        locate,
+        ..settings()
+    };
+    let (start, direction) = if down {
+        (1.5, Sign::Minus)
+    } else {
+        (0.5, Sign::Plus)
+    };
+    let t = Continuation::new(&mut problem, settings)
+        .unwrap()
+        .trace(&[0.0; 5], start, direction, quiet)
+        .unwrap();
     assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
     let bp = t.branch_points[0].clone();
     println!(
-        "own {own}, {locate:?}: λ − 1 = {:e}, {} evaluations",
+        "own {own}, down {down}, {locate:?}: λ − 1 = {:e}, {} evaluations",
         bp.lambda - 1.0,
         bp.iterations
     );
     assert!(bp.located, "{bp:?}");
-    assert_eq!((bp.n_neg_before, bp.n_neg_after), (Some(4), Some(3)));
+    let counts = if down { (3, 4) } else { (4, 3) };
+    assert_eq!(
+        (bp.n_neg_before, bp.n_neg_after),
+        (Some(counts.0), Some(counts.1))
+    );
     let phi = &bp.null_vectors[0];
     assert!((phi.vector[0].abs() - 1.0).abs() < 1e-9, "{phi:?}");
     bp
@@ -1312,12 +1338,12 @@ fn crowded_branch_point(own: bool, locate: LocateSettings) -> SpecialPoint {
 /// nearest zero (±0.004) would leave only bisection by the count.
 #[test]
 fn a_branch_point_among_eigenvalues_nearer_zero_is_found_by_the_secant() {
-    for own in [false, true] {
-        let bp = crowded_branch_point(own, LocateSettings::default());
+    for (own, down) in [(false, false), (true, false), (false, true), (true, true)] {
+        let bp = crowded_branch_point(own, down, LocateSettings::default());
         assert!((bp.lambda - 1.0).abs() <= 1e-9, "{bp:?}");
-        // Measured 7 evaluations either way (`cargo test --release --test continuation
-        // nearer_zero -- --nocapture`), λ − 1 = −1.1e-16; bisection from a step's
-        // λ-width (≥ 0.02) to 1e-9 takes ≥ 25.
+        // Measured (`cargo test --release --test continuation nearer_zero --
+        // --nocapture`): 7 evaluations up (both), 3 and 2 down, |λ − 1| ≤ 4.4e-16;
+        // bisection from a step's λ-width (≥ 0.02) to 1e-9 takes ≥ 25.
         assert!(bp.iterations <= 10, "{} evaluations", bp.iterations);
     }
 }
@@ -1337,13 +1363,13 @@ fn each_branch_point_criterion_stops_the_search_on_its_own() {
     // point is kept just inside the criterion that applies, so that the root, hit at
     // once, is followed by one point just across it.
     for own in [false, true] {
-        let bp = crowded_branch_point(own, locate(1e-9, out_of_reach));
+        let bp = crowded_branch_point(own, false, locate(1e-9, out_of_reach));
         assert!(
             bp.lambda_error <= 1e-9 && (bp.lambda - 1.0).abs() <= 1e-9,
             "{bp:?}"
         );
         assert!(bp.iterations <= 10, "{} evaluations", bp.iterations);
-        let bp = crowded_branch_point(own, locate(out_of_reach, 1e-10));
+        let bp = crowded_branch_point(own, false, locate(out_of_reach, 1e-10));
         // dλ/ds ≤ 1 on the trivial branch: the λ-error within the arclength's.
         assert!((bp.lambda - 1.0).abs() <= 1e-10, "{bp:?}");
         assert!(bp.iterations <= 10, "{} evaluations", bp.iterations);
