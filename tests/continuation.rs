@@ -1251,32 +1251,38 @@ impl<S: DenseSystem> ContinuationProblem for WeightedLambda<S> {
     }
 }
 
-/// Five decoupled modes, `G_i = μ_i u_i + u_i³` (the gradient of Σ ½μ_i u_i² + ¼u_i⁴),
-/// μ = (λ − 1, −0.3, −0.2, 0.004, −0.004): a pitchfork of mode 0 at λ = 1 on the
-/// trivial branch u = 0, where the count falls 4 → 3, while two eigenvalues ±0.004
-/// lie nearer zero than the crossing one at every step's ends (|λ − 1| ≥ 0.004).
-struct CrowdedPitchfork;
+/// Decoupled modes, `G_i = μ_i u_i + u_i³` (the gradient of Σ ½μ_i u_i² + ¼u_i⁴),
+/// μ = (λ − 1 for each of the first `crossing` modes, then −0.3, −0.2, 0.004, −0.004):
+/// a pitchfork of the first modes at λ = 1 on the trivial branch u = 0, where the
+/// count falls by `crossing` (4 → 3 for one), while two eigenvalues ±0.004 lie nearer
+/// zero than the crossing ones at every step's ends (|λ − 1| ≥ 0.004).
+struct CrowdedPitchfork {
+    crossing: usize,
+}
 
 const CROWD: [f64; 4] = [-0.3, -0.2, 0.004, -0.004];
 
 impl CrowdedPitchfork {
-    fn mu(lambda: f64) -> [f64; 5] {
-        [lambda - 1.0, CROWD[0], CROWD[1], CROWD[2], CROWD[3]]
+    fn mu(&self, lambda: f64) -> Vec<f64> {
+        let mut mu = vec![lambda - 1.0; self.crossing];
+        mu.extend(CROWD);
+        mu
     }
 }
 
 impl DenseSystem for CrowdedPitchfork {
     fn dim(&self) -> usize {
-        5
+        self.crossing + CROWD.len()
     }
     fn residual(&self, u: &[f64], lambda: f64, out: &mut [f64]) {
-        for ((o, x), m) in out.iter_mut().zip(u).zip(Self::mu(lambda)) {
+        for ((o, x), m) in out.iter_mut().zip(u).zip(self.mu(lambda)) {
             *o = m * x + x * x * x;
         }
     }
     fn jacobian(&self, u: &[f64], lambda: f64) -> nalgebra::DMatrix<f64> {
-        let mu = Self::mu(lambda);
-        nalgebra::DMatrix::from_fn(5, 5, |i, j| {
+        let mu = self.mu(lambda);
+        let n = mu.len();
+        nalgebra::DMatrix::from_fn(n, n, |i, j| {
             if i == j {
                 mu[i] + 3.0 * u[i] * u[i]
             } else {
@@ -1286,7 +1292,7 @@ impl DenseSystem for CrowdedPitchfork {
     }
     fn d_lambda(&self, u: &[f64], _: f64, out: &mut [f64]) {
         out.fill(0.0);
-        out[0] = u[0];
+        out[..self.crossing].copy_from_slice(&u[..self.crossing]);
     }
 }
 
@@ -1295,7 +1301,7 @@ impl DenseSystem for CrowdedPitchfork {
 /// traced up from λ = 0.5 (the count falls 4 → 3) or down from 1.5 (it rises 3 → 4).
 fn crowded_branch_point(own: bool, down: bool, locate: LocateSettings) -> SpecialPoint {
     let mut problem = Spurious {
-        dense: Dense::new(CrowdedPitchfork),
+        dense: Dense::new(CrowdedPitchfork { crossing: 1 }),
         spurious_at: f64::INFINITY,
         own_stability: own,
     };
@@ -1400,4 +1406,34 @@ fn an_unconverged_first_crossing_ends_the_steps_localization() {
     assert!(!bp.located && bp.iterations == 1, "{bp:?}");
     assert_eq!(bp.n_neg_before, Some(2));
     assert_eq!(t.stop, StopReason::ParameterBound);
+}
+
+/// Two eigenvalues crossing at the same λ (a pair closer than any tolerance): one
+/// branch point, whose null space has the dimension of the count's change (2) though
+/// `null_space_dimension` asks for one, spanned by the two crossing modes; blind and on
+/// the problem's own spectrum.
+#[test]
+fn an_exactly_double_crossing_gives_one_point_with_a_two_dimensional_null_space() {
+    for own in [false, true] {
+        let mut problem = Spurious {
+            dense: Dense::new(CrowdedPitchfork { crossing: 2 }),
+            spurious_at: f64::INFINITY,
+            own_stability: own,
+        };
+        let s = Settings {
+            lambda_max: 1.5,
+            ..settings()
+        };
+        assert_eq!(s.null_space_dimension, 1);
+        let t = trace(&mut problem, s, &[0.0; 6], 0.5);
+        assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
+        let bp = &t.branch_points[0];
+        assert!(bp.located && (bp.lambda - 1.0).abs() <= 1e-9, "{bp:?}");
+        assert_eq!((bp.n_neg_before, bp.n_neg_after), (Some(5), Some(3)));
+        assert_eq!(bp.null_vectors.len(), 2, "own {own}: {:?}", bp.null_vectors);
+        for phi in &bp.null_vectors {
+            let outside: f64 = phi.vector[2..].iter().map(|x| x * x).sum::<f64>().sqrt();
+            assert!(outside < 1e-9, "own {own}: {:?}", phi.vector);
+        }
+    }
 }
