@@ -1197,6 +1197,9 @@ fn each_fold_criterion_stops_the_search_on_its_own() {
     // corrector's tolerance (1e-10).
     let f = parabola_fold(1.0, 1.0, -1.0, locate(1e-10, out_of_reach, out_of_reach));
     assert!(f.test_function.abs() <= 1e-10, "{f:?}");
+    // The criterion is on the bracket's better end: 6 evaluations (printed); asking it
+    // of the worse end, which Illinois moves less often, takes more.
+    assert!(f.iterations <= 6, "{} evaluations", f.iterations);
     assert!(f.u[0].abs() <= 1e-10 && f.lambda.abs() <= 1e-10, "{f:?}");
     // Scaled by √w_λ (dimensionless): with w_λ = 10⁶ the tolerance on dλ/ds itself is
     // a thousand times smaller.
@@ -1323,11 +1326,23 @@ fn crowded_branch_point(own: bool, down: bool, locate: LocateSettings) -> Specia
     assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
     let bp = t.branch_points[0].clone();
     println!(
-        "own {own}, down {down}, {locate:?}: λ − 1 = {:e}, {} evaluations",
+        "own {own}, down {down}, {locate:?}: λ − 1 = {:e}, λ-width {:e}, {} evaluations",
         bp.lambda - 1.0,
+        bp.lambda_error,
         bp.iterations
     );
     assert!(bp.located, "{bp:?}");
+    // The secant hits the root of the linear μ₀ at once, and the next point is put just
+    // inside the tolerance across it: the bracket's λ-width is 0.45 of the larger of
+    // the two tolerances (dλ/ds = 1 on the trivial branch). Measured 0.45 to 2e-7
+    // relative (printed), asserted to 1e-3: a point put needlessly closer, or outside
+    // the tolerance, fails.
+    let across = 0.45 * locate.lambda_tolerance.max(locate.arclength_tolerance);
+    assert!(
+        (bp.lambda_error - across).abs() <= 1e-3 * across,
+        "λ-width {} against {across}",
+        bp.lambda_error
+    );
     let counts = if down { (3, 4) } else { (4, 3) };
     assert_eq!(
         (bp.n_neg_before, bp.n_neg_after),
@@ -1344,13 +1359,24 @@ fn crowded_branch_point(own: bool, down: bool, locate: LocateSettings) -> Specia
 /// nearest zero (±0.004) would leave only bisection by the count.
 #[test]
 fn a_branch_point_among_eigenvalues_nearer_zero_is_found_by_the_secant() {
-    for (own, down) in [(false, false), (true, false), (false, true), (true, true)] {
+    // Measured (`cargo test --release --test continuation nearer_zero --
+    // --nocapture`): 7 evaluations up (both), 3 and 2 down, |λ − 1| ≤ 4.4e-16; the
+    // bounds are those counts: bisection from a step's λ-width (≥ 0.02) to 1e-9 takes
+    // ≥ 25, and one bisection step where the secant had values (the Ritz values at a,
+    // from the block carried there) already costs more.
+    for (own, down, evaluations) in [
+        (false, false, 7),
+        (true, false, 7),
+        (false, true, 3),
+        (true, true, 2),
+    ] {
         let bp = crowded_branch_point(own, down, LocateSettings::default());
         assert!((bp.lambda - 1.0).abs() <= 1e-9, "{bp:?}");
-        // Measured (`cargo test --release --test continuation nearer_zero --
-        // --nocapture`): 7 evaluations up (both), 3 and 2 down, |λ − 1| ≤ 4.4e-16;
-        // bisection from a step's λ-width (≥ 0.02) to 1e-9 takes ≥ 25.
-        assert!(bp.iterations <= 10, "{} evaluations", bp.iterations);
+        assert!(
+            bp.iterations <= evaluations,
+            "own {own}, down {down}: {} evaluations",
+            bp.iterations
+        );
     }
 }
 

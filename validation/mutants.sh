@@ -110,17 +110,25 @@ mutate() {
   echo "$commit" >"$dir/commit"
 }
 
-# `--recheck`: the missed and timed-out mutants of every done file, run again on the
-# committed sources of now (after the tests that kill them were added), saved in
-# <file>/recheck/. The names carry line numbers, so this holds only while the mutated
-# file itself is unchanged; a name that no longer matches is reported.
+# `--recheck`: the mutants of every done file still missed or timed out (by its first
+# run, or by its last recheck if it had one), run again on the committed sources of
+# now (after the tests that kill them were added), saved in <file>/recheck/, then
+# <file>/recheck-2/, and so on. The names carry line numbers, so this holds only while
+# the mutated file itself is unchanged; a name that no longer matches is reported.
 if [[ "${1:-}" == "--recheck" ]]; then
   shift
   for entry in "${PLAN[@]}"; do
     IFS='|' read -r file tests _ <<<"$entry"
     if [[ $# -gt 0 && ! " $* " == *" $file "* ]]; then continue; fi
     dir=$root/$OUT/${file//\//_}
-    names=$(cat "$dir"/missed.txt "$dir"/timeout.txt 2>/dev/null || true)
+    [[ -f $dir/outcomes.json ]] || continue
+    last=$dir round=recheck n=1
+    while [[ -f $dir/$round/outcomes.json ]]; do
+      last=$dir/$round
+      n=$((n + 1))
+      round=recheck-$n
+    done
+    names=$(cat "$last"/missed.txt "$last"/timeout.txt 2>/dev/null || true)
     [[ -n $names ]] || continue
     # Each name as a literal: regex::escape's metacharacters, backslashed.
     pattern=$(printf '%s\n' "$names" | sed -e 's/[][\\.+*?(){}|^$#&~-]/\\&/g' | paste -sd'|')
@@ -130,8 +138,8 @@ if [[ "${1:-}" == "--recheck" ]]; then
       echo "recheck $file: $found of its $wanted mutants still exist (the file changed?)" >&2
       exit 1
     fi
-    echo "== recheck $file: $wanted mutants ($(date -u +%H:%M))"
-    mutate "$file" "$tests" "$dir/recheck" --re "^($pattern)\$"
+    echo "== $round $file: $wanted mutants ($(date -u +%H:%M))"
+    mutate "$file" "$tests" "$dir/$round" --re "^($pattern)\$"
   done
   exit 0
 fi

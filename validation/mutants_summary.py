@@ -6,8 +6,10 @@ taken, the commit tested) and prints one Markdown row per file with its caught,
 missed, unviable and timed-out counts, the missed share of the viable mutants, and
 the pass's build and test time; then the totals, and every missed or timed-out mutant.
 Where `bash validation/mutants.sh --recheck` ran those again on later sources (with
-the tests added to kill them), <file>/recheck/ holds that run: the table then also
-gives the mutants still missed after it, and the list says which were killed.
+the tests added to kill them), <file>/recheck/ holds that run, and <file>/recheck-2/
+and on the later rounds (each of the mutants the previous one still missed): the
+table then also gives the mutants still missed after the last round, and the list
+says which were killed.
 
     python3 validation/mutants_summary.py
 """
@@ -40,6 +42,18 @@ def outcomes(folder):
     return rows
 
 
+def recheck_rounds(folder):
+    """<folder>/recheck, recheck-2, ... while each holds outcomes."""
+    rounds = []
+    n = 1
+    while True:
+        round_dir = folder / ("recheck" if n == 1 else f"recheck-{n}")
+        if not (round_dir / "outcomes.json").is_file():
+            return rounds
+        rounds.append(round_dir)
+        n += 1
+
+
 def main():
     folders = sorted(p for p in ROOT.iterdir() if (p / "outcomes.json").is_file())
     if not folders:
@@ -56,16 +70,17 @@ def main():
     for folder in folders:
         rows = outcomes(folder)
         counts = dict.fromkeys(KINDS.values(), 0)
-        recheck = folder / "recheck"
+        # The rounds in order: a later one's outcome replaces an earlier one's.
         rechecked = {}
-        if (recheck / "outcomes.json").is_file():
-            rechecked = {name: kind for kind, name, _, _ in outcomes(recheck)}
+        for n, recheck in enumerate(recheck_rounds(folder), start=1):
+            for kind, name, _, _ in outcomes(recheck):
+                rechecked[name] = (kind, n)
         still = 0
         for kind, name, _, _ in rows:
             counts[kind] += 1
             if kind in ("missed", "timeout"):
                 after = rechecked.get(name)
-                if after != "caught":
+                if after is None or after[0] != "caught":
                     still += 1
                 notable.append((kind, name, after))
         still_total += still
@@ -93,9 +108,15 @@ def main():
     if notable:
         print()
         for kind, name, after in notable:
-            then = {None: "not rechecked", "caught": "caught by the recheck"}.get(
-                after, f"{after} in the recheck"
-            )
+            if after is None:
+                then = "not rechecked"
+            else:
+                kind_then, n = after
+                round_name = "the recheck" if n == 1 else f"recheck round {n}"
+                if kind_then == "caught":
+                    then = f"caught by {round_name}"
+                else:
+                    then = f"{kind_then} in {round_name}"
             print(f"- {kind}: `{name}` ({then})")
 
 
