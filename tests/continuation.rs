@@ -191,6 +191,10 @@ fn pitchfork_is_located_and_both_sides_of_the_new_branch_followed() {
     assert_eq!(t.branch_points.len(), 1);
     let bp = &t.branch_points[0];
     assert!(bp.located);
+    // 6 evaluations (measured, printed by a temporary print): the secant from the
+    // bracket's first step on, with the Ritz values carried to a; a bisection there
+    // costs more.
+    assert!(bp.iterations <= 6, "{} evaluations", bp.iterations);
     // Measured (printed by a run of this test): λ − λ_bp = −5.8e-11, u₀ − 1 = −8.6e-11,
     // null-vector residual 8.6e-11, primary branch off by ≤ 1.7e-15; the secondary
     // branches by ≤ 5.9e-11 (a) and 4.9e-10 (b). Tolerances 6-9x over.
@@ -274,6 +278,8 @@ fn branch_points_are_found_on_the_problems_own_stability() {
     assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
     let bp = &t.branch_points[0];
     assert!(bp.located);
+    // 6 evaluations, as without the problem's own spectrum (measured).
+    assert!(bp.iterations <= 6, "{} evaluations", bp.iterations);
     // Measured as in the pitchfork above: λ − λ_bp = −5.8e-11, null vector exact,
     // its eigenvalue 8.6e-11, the switched branch off by ≤ 5.9e-11 (a), 4.9e-10 (b).
     assert!(
