@@ -351,17 +351,27 @@ fn bifurcation_equation_gives_the_transcritical_direction() {
     assert!(branch.states.last().unwrap().lambda > 1.0);
 }
 
-#[test]
-fn split_pair_gives_two_branch_points_with_both_null_vectors() {
-    let split = 1e-3;
-    let mut problem = Dense::new(SplitPair { mu: [0.0, split] });
-    let s = Settings {
+/// The split of the pair's two eigenvalues, μ = (0, SPLIT).
+const SPLIT: f64 = 1e-3;
+
+/// Steps long enough that both crossings of the split pair, traced from λ = −0.47,
+/// fall into one, with the location settings `locate`.
+fn split_pair_settings(locate: LocateSettings) -> Settings {
+    Settings {
         ds: 0.1,
         ds_max: 0.25,
         lambda_max: 0.5,
         null_space_dimension: 2,
+        locate,
         ..settings()
-    };
+    }
+}
+
+#[test]
+fn split_pair_gives_two_branch_points_with_both_null_vectors() {
+    let split = SPLIT;
+    let mut problem = Dense::new(SplitPair { mu: [0.0, split] });
+    let s = split_pair_settings(LocateSettings::default());
     let t = trace(&mut problem, s, &[0.0, 0.0], -0.47);
     // Both crossings fall into one step (the count drops 2 → 0 at once).
     assert!(
@@ -957,6 +967,27 @@ fn a_fold_changes_the_count_by_one_from_any_count_and_more_is_unresolved() {
     assert!(change.lambda_before < 0.0 && change.lambda_after < 0.0);
 }
 
+/// The solves, products and λ-derivative of a wrapper problem, taken from its `inner`
+/// problem unchanged (the wrappers change the factorization's outcome or the scaling).
+macro_rules! linear_algebra_of_inner {
+    () => {
+        fn solve(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
+            self.inner.solve(rhs, k)
+        }
+        fn apply_jacobian(&mut self, v: &[f64], out: &mut [f64]) -> Result<()> {
+            self.inner.apply_jacobian(v, out)
+        }
+        fn d_residual_d_parameter(
+            &mut self,
+            u: &[f64],
+            lambda: f64,
+            out: &mut [f64],
+        ) -> Result<()> {
+            self.inner.d_residual_d_parameter(u, lambda, out)
+        }
+    };
+}
+
 /// A factorization of u² + λ's G_u, seen from the last accepted state a: its
 /// σ = ⟨t_a, x − x_a⟩ (every point of one correction has the same σ), u, and whether
 /// it was made to fail.
@@ -1026,15 +1057,7 @@ impl ContinuationProblem for FailingNearTheFold {
         }
         self.inner.prepare(u, lambda)
     }
-    fn solve(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
-        self.inner.solve(rhs, k)
-    }
-    fn apply_jacobian(&mut self, v: &[f64], out: &mut [f64]) -> Result<()> {
-        self.inner.apply_jacobian(v, out)
-    }
-    fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
-        self.inner.d_residual_d_parameter(u, lambda, out)
-    }
+    linear_algebra_of_inner!();
     fn accepted(&mut self, state: &AcceptedState<'_>) -> Result<ProblemChange> {
         self.anchor = (
             state.step,
@@ -1243,15 +1266,7 @@ impl<S: DenseSystem> ContinuationProblem for WeightedLambda<S> {
     fn prepare(&mut self, u: &[f64], lambda: f64) -> Result<InertiaInfo> {
         self.inner.prepare(u, lambda)
     }
-    fn solve(&mut self, rhs: &mut [f64], k: usize) -> Result<()> {
-        self.inner.solve(rhs, k)
-    }
-    fn apply_jacobian(&mut self, v: &[f64], out: &mut [f64]) -> Result<()> {
-        self.inner.apply_jacobian(v, out)
-    }
-    fn d_residual_d_parameter(&mut self, u: &[f64], lambda: f64, out: &mut [f64]) -> Result<()> {
-        self.inner.d_residual_d_parameter(u, lambda, out)
-    }
+    linear_algebra_of_inner!();
     fn scaling(&self) -> Scaling {
         Scaling {
             u: vec![1.0],
@@ -1419,19 +1434,11 @@ fn each_branch_point_criterion_stops_the_search_on_its_own() {
 /// search started from an unconverged bracket.
 #[test]
 fn an_unconverged_first_crossing_ends_the_steps_localization() {
-    let split = 1e-3;
-    let mut problem = Dense::new(SplitPair { mu: [0.0, split] });
-    let s = Settings {
-        ds: 0.1,
-        ds_max: 0.25,
-        lambda_max: 0.5,
-        null_space_dimension: 2,
-        locate: LocateSettings {
-            max_iterations: 1,
-            ..LocateSettings::default()
-        },
-        ..settings()
-    };
+    let mut problem = Dense::new(SplitPair { mu: [0.0, SPLIT] });
+    let s = split_pair_settings(LocateSettings {
+        max_iterations: 1,
+        ..LocateSettings::default()
+    });
     let t = trace(&mut problem, s, &[0.0, 0.0], -0.47);
     assert_eq!(t.branch_points.len(), 1, "{:?}", t.branch_points);
     let bp = &t.branch_points[0];
