@@ -34,7 +34,10 @@ OUT=validation/data/mutants
 #
 # The mutants taken: "all", a regular expression on the mutant's name (its function),
 # or "sample K/N" (every N-th mutant in source order, starting at the K-th: for the
-# long bodies of repetitive arithmetic, whose mutants are alike). The plan is
+# long bodies of repetitive arithmetic, whose mutants are alike). "shard K/N: TAKEN"
+# takes the K-th of N round-robin parts of TAKEN ("all" or a regular expression); a
+# file whose mutants' tests are slow is listed once per part, each part saved in its
+# own folder (<file>.shard-K-of-N), so that each finishes within a session. The plan is
 # restricted to the core the pass is for (energy densities, subdivision rules, the
 # inertia counts, the KKT/Newton step, continuation detection and location, the run
 # file's writer) so that it finishes in hours, not days, on 2 cores; what it leaves
@@ -46,16 +49,27 @@ PLAN=(
   "src/energy/membrane.rs|--test energy_density --test element_autodiff|all"
   "src/energy/bending.rs|--test energy_density --test element_autodiff|sample 0/3"
   "src/numerics/continuation/detect.rs|--test continuation|all"
-  "src/stability/mod.rs|--test stability|::(count_negative|count_below|factor_at|factor_near|zero|residual)( |$)"
+  "src/stability/mod.rs|--test stability|shard 0/3: ::(count_negative|count_below|factor_at|factor_near|zero|residual)( |$)"
+  "src/stability/mod.rs|--test stability|shard 1/3: ::(count_negative|count_below|factor_at|factor_near|zero|residual)( |$)"
+  "src/stability/mod.rs|--test stability|shard 2/3: ::(count_negative|count_below|factor_at|factor_near|zero|residual)( |$)"
   "src/solve/kkt.rs|--test newton --test radial|(::step|::factor|symmetric2_positive|solve2)( |$)"
   "src/io/run_file.rs|--test hdf5|(RunWriter::|append_row|write_state_core|write_header|StateScalars::of|xdmf_row)"
   "src/subdivision/patch.rs|--test basis|( evaluate|is_regular|control_points)( |$)"
 )
 
+# The folder of a plan entry's outcome: FILE with / as _, and a shard's suffix.
+outcome_dir() {
+  local file=$1 taken=$2 dir=${1//\//_}
+  if [[ $taken =~ ^shard\ ([0-9]+)/([0-9]+):\  ]]; then
+    dir=$dir.shard-${BASH_REMATCH[1]}-of-${BASH_REMATCH[2]}
+  fi
+  echo "$dir"
+}
+
 if [[ "${1:-}" == "--list" ]]; then
   for entry in "${PLAN[@]}"; do
     IFS='|' read -r file _ taken <<<"$entry"
-    dir=$OUT/${file//\//_}
+    dir=$OUT/$(outcome_dir "$file" "$taken")
     if [[ -f $dir/outcomes.json ]]; then state=done; else state=pending; fi
     printf '%-8s %-40s %s\n' "$state" "$file" "$taken"
   done
@@ -118,9 +132,9 @@ mutate() {
 if [[ "${1:-}" == "--recheck" ]]; then
   shift
   for entry in "${PLAN[@]}"; do
-    IFS='|' read -r file tests _ <<<"$entry"
+    IFS='|' read -r file tests taken <<<"$entry"
     if [[ $# -gt 0 && ! " $* " == *" $file "* ]]; then continue; fi
-    dir=$root/$OUT/${file//\//_}
+    dir=$root/$OUT/$(outcome_dir "$file" "$taken")
     [[ -f $dir/outcomes.json ]] || continue
     last=$dir round=recheck n=1
     while [[ -f $dir/$round/outcomes.json ]]; do
@@ -147,18 +161,23 @@ fi
 for entry in "${PLAN[@]}"; do
   IFS='|' read -r file tests taken <<<"$entry"
   if [[ $# -gt 0 && ! " $* " == *" $file "* ]]; then continue; fi
-  dir=$root/$OUT/${file//\//_}
+  dir=$root/$OUT/$(outcome_dir "$file" "$taken")
   if [[ -f $dir/outcomes.json ]]; then
     echo "skip $file (done: $dir)"
     continue
   fi
   selection=()
-  case $taken in
+  part=$taken
+  if [[ $taken =~ ^shard\ ([0-9]+/[0-9]+):\ (.*)$ ]]; then
+    selection=(--shard "${BASH_REMATCH[1]}" --sharding round-robin)
+    part=${BASH_REMATCH[2]}
+  fi
+  case $part in
     all) ;;
     "sample "*)
       selection=(--shard "${taken#sample }" --sharding round-robin)
       ;;
-    *) selection=(--re "$taken") ;;
+    *) selection+=(--re "$part") ;;
   esac
   echo "== $file: $tests, mutants: $taken ($(date -u +%H:%M))"
   mutate "$file" "$tests" "$dir" "${selection[@]}"
