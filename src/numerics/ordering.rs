@@ -198,15 +198,15 @@ impl QuotientGraph {
         let mut vwgt = self.weights.clone();
         let mut perm: Vec<metis_sys::idx_t> = vec![0; ng];
         let mut iperm: Vec<metis_sys::idx_t> = vec![0; ng];
-        // SAFETY: every array has the length METIS reads (nvtxs + 1 offsets, the
-        // adjacency they index, nvtxs weights and outputs, METIS_NOPTIONS options),
-        // all indices are in range by construction, METIS keeps no pointer, and the
-        // lock above makes this the only call touching GKlib's static state.
         // A panic elsewhere while holding the lock leaves METIS's state as valid as
         // any call leaves it (each call reseeds), so a poisoned lock is still usable.
         let _random_state = METIS_RANDOM_STATE
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
+        // SAFETY: every array has the length METIS reads (nvtxs + 1 offsets, the
+        // adjacency they index, nvtxs weights and outputs, METIS_NOPTIONS options),
+        // all indices are in range by construction, METIS keeps no pointer, and the
+        // lock above makes this the only call touching GKlib's static state.
         let status = unsafe {
             metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
             options[metis_sys::moptions_et_METIS_OPTION_SEED as usize] = 1;
