@@ -6,15 +6,14 @@
 
 mod common;
 
-use common::dense::dense_eigenvalues;
-use common::states::{composite, fluid_to};
+use common::dense::{dense_eigenvalues, dense_residual};
+use common::states::{composite, fluid_at, fluid_to};
 use common::Rng;
 use nalgebra::Vector3;
 use vesicle::energy::Order;
-use vesicle::model::State;
-use vesicle::model::Vesicle;
+use vesicle::model::{Parameters, State, Targets, Vesicle};
 use vesicle::numerics::linear::symmetric_product;
-use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings};
+use vesicle::solve::newton::{Equilibrium, Mode, NewtonSettings, NewtonSolver};
 use vesicle::stability::{Stability, StabilityError, StabilitySettings};
 
 fn flat(u: &[Vector3<f64>]) -> Vec<f64> {
@@ -344,4 +343,149 @@ fn the_axisymmetric_composite_saddle_is_unstable() {
     let s = stability.lowest(&saddle.state, 3, None).unwrap();
     assert_unstable_pair(&s.eigenvalues);
     assert!(s.eigenvalues[2] > 0.0);
+}
+
+/// The fluid oblate at v̄ = 0.9 on level 2 (the unstable pair at λ̄ ≈ −3.89, module
+/// doc of vesicle::stability) built on the unit sphere's net scaled by `size`.
+fn oblate_of_size(size: f64) -> (Vesicle, Equilibrium) {
+    let mut mesh = common::icosphere(2).ellipsoid(0.6);
+    mesh.vertices.iter_mut().for_each(|p| *p *= size);
+    let v = Vesicle::new(&mesh, Parameters::default()).unwrap();
+    let stationary = NewtonSettings {
+        mode: Mode::Stationary,
+        ..NewtonSettings::default()
+    };
+    fluid_at(v, 0.9, stationary)
+}
+
+#[test]
+fn n_neg_counts_below_minus_epsilon_in_reduced_units_once_per_state_and_tolerance() {
+    // The bending energy is scale-free, so the oblate 3 or 1/100 times as large has
+    // the same reduced spectrum λ̄ = λR⁴/B_f while its unit B_f/R⁴ is 1/81 or 1e8
+    // times the first's: a count that mixed reduced and unreduced shifts or
+    // tolerances would differ, and so would a singularity test of the constraints'
+    // Schur complement (entries ∝ R⁴) that was not relative to its size.
+    let mut spectra = Vec::new();
+    for size in [1.0, 3.0, 0.01] {
+        let (v, oblate) = oblate_of_size(size);
+        assert_eq!(oblate.n_neg, 2, "size {size}");
+        let mut stability = Stability::new(&v).unwrap();
+        let spectrum = stability.lowest(&oblate.state, 3, None).unwrap();
+        // The spectrum's count of factorizations is the factor's own.
+        assert_eq!(
+            spectrum.stats.factorizations,
+            stability.linear_solver().factorizations
+        );
+        // The pole is −ε moved down by whole decades of the unit (−ε − 1 still has the
+        // pair below it, −ε − 10 has nothing), at exactly that shift.
+        let pole = -StabilitySettings::default().zero_tolerance - 10.0;
+        assert!(
+            (spectrum.certificate.pole - pole).abs() < 1e-13 * pole.abs()
+                && spectrum.certificate.below_pole == 0,
+            "size {size}: {:?}",
+            spectrum.certificate
+        );
+        let pair = assert_unstable_pair(&spectrum.eigenvalues).abs();
+        let third = spectrum.eigenvalues[2];
+        assert!(third > 0.0, "size {size}: {:?}", spectrum.eigenvalues);
+
+        // Once per state and tolerance: the second count is the first's, unfactored.
+        assert_eq!(stability.count_negative(&oblate.state).unwrap(), 2);
+        let factored = stability.linear_solver().factorizations;
+        assert_eq!(stability.count_negative(&oblate.state).unwrap(), 2);
+        assert_eq!(stability.linear_solver().factorizations, factored);
+
+        // ε in units of B_f/R⁴: inside the gap the pair still counts; beyond the pair
+        // nothing does (the count is below −ε, not below +ε, which would take the
+        // pair and every eigenvalue under ε).
+        stability.settings.zero_tolerance = 0.5 * pair;
+        assert_eq!(stability.count_negative(&oblate.state).unwrap(), 2);
+        stability.settings.zero_tolerance = 1.5 * pair;
+        assert_eq!(stability.count_negative(&oblate.state).unwrap(), 0);
+        assert!(stability.linear_solver().factorizations > factored);
+        // Shifts in reduced units too.
+        assert_eq!(
+            stability.count_below(&oblate.state, -0.5 * pair).unwrap(),
+            2
+        );
+        assert_eq!(
+            stability.count_below(&oblate.state, -1.5 * pair).unwrap(),
+            0
+        );
+        assert_eq!(
+            stability
+                .count_below(&oblate.state, 0.5 * (third - pair))
+                .unwrap(),
+            2
+        );
+
+        // Another state of the same vesicle at the same tolerance is counted afresh:
+        // the oblate at v̄ = 0.7 is stable (tests/newton.rs).
+        stability.settings.zero_tolerance = StabilitySettings::default().zero_tolerance;
+        let deflated = {
+            let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
+            let start = solver.start_at(&oblate.state.x);
+            let targets = Targets {
+                fluid_area: oblate.energies.fluid_area,
+                volume: v.reduced.volume_at(0.7),
+            };
+            solver.solve(start, targets).unwrap()
+        };
+        assert_eq!(deflated.n_neg, 0);
+        assert_eq!(stability.count_negative(&deflated.state).unwrap(), 0);
+        assert_eq!(stability.count_negative(&oblate.state).unwrap(), 2);
+        spectra.push(spectrum.eigenvalues);
+    }
+    println!("spectra {spectra:?}");
+    for other in &spectra[1..] {
+        for (a, b) in spectra[0].iter().zip(other) {
+            // Measured (`cargo test --release --test stability -- n_neg_counts
+            // --nocapture`): 2.5e-14 relative at most; 40x.
+            assert!((a - b).abs() < 1e-12 * a.abs(), "{spectra:?}");
+        }
+    }
+}
+
+#[test]
+fn each_reported_residual_is_the_weinstein_bound_of_its_pair() {
+    // Lanczos stopped early (tolerance 1e-3 in its own metric, a 7-vector basis) leaves
+    // residuals far above round-off; each reported one is the dense least-squares
+    // residual of its pair, and an exact eigenvalue lies within it (Weinstein).
+    let (v, oblate) = oblate_of_size(1.0);
+    let loose = StabilitySettings {
+        tolerance: 1e-3,
+        krylov_dimension: 7,
+        max_relative_residual: 1.0,
+        ..StabilitySettings::default()
+    };
+    let mut stability = Stability::with_settings(&v, loose).unwrap();
+    let p = stability.reduced_problem(&oblate.state).unwrap();
+    let dense = dense_eigenvalues(&stability, &p);
+    let spectrum = stability.lowest(&oblate.state, 3, None).unwrap();
+    let n = stability.space().dim();
+    for ((u, &lambda), &reported) in spectrum
+        .vectors
+        .iter()
+        .zip(&spectrum.eigenvalues)
+        .zip(&spectrum.residuals)
+    {
+        let mut q = vec![0.0; n];
+        stability.space().restrict(&p.normals, &flat(u), &mut q);
+        let independent = dense_residual(&stability, &p, lambda, &q);
+        let nearest = dense
+            .iter()
+            .map(|d| (d - lambda).abs())
+            .fold(f64::INFINITY, f64::min);
+        println!("λ {lambda} residual {reported:e} dense {independent:e} error {nearest:e}");
+        // Measured (`cargo test --release --test stability -- each_reported
+        // --nocapture`): residuals 3.1e-8, 0.74 and 5.0e-5, the two computations at
+        // most 2e-6 apart relative (round-off of the products, ~6e-14 absolute); 50x.
+        // The eigenvalues' errors: 9e-14, 2.2e-6 and 4e-13.
+        assert!(independent > 1e-10, "residual {independent:e} at round-off");
+        assert!(
+            (reported - independent).abs() < 1e-4 * independent,
+            "reported {reported:e}, dense {independent:e}"
+        );
+        assert!(nearest <= independent, "{nearest:e} > {independent:e}");
+    }
 }

@@ -30,3 +30,33 @@ pub fn dense_eigenvalues(stability: &Stability, p: &ReducedProblem) -> Vec<f64> 
     let s = eigen.S();
     (0..n - m).map(|i| s[i] / p.unit).collect()
 }
+
+/// Weinstein's residual of a pair (λ reduced, q reduced coordinates, M-normalized)
+/// in reduced units, densely and without the solver's shortcut: the least-squares
+/// multipliers by a QR of the constraint directions in the M^{1/2} scaling (not
+/// μ = Cᵀr, which needs C M-orthonormal), so that
+/// `min_μ ‖H q − λ M q − Bᵀμ‖_{M⁻¹} = ‖(I − Q Qᵀ) M^{-1/2}(H q − λ M q)‖`,
+/// B = Cᵀ M, Q an orthonormal basis of M^{1/2} C.
+pub fn dense_residual(stability: &Stability, p: &ReducedProblem, lambda: f64, q: &[f64]) -> f64 {
+    let space = stability.space();
+    let n = space.dim();
+    let m = p.constraints.len();
+    let mut h = Mat::<f64>::zeros(n, n);
+    for j in 0..n {
+        for k in space.col_ptr()[j]..space.col_ptr()[j + 1] {
+            let i = space.row_idx()[k];
+            h[(i, j)] = p.hessian[k];
+            h[(j, i)] = p.hessian[k];
+        }
+    }
+    let qv = Mat::<f64>::from_fn(n, 1, |i, _| q[i]);
+    let hq = &h * &qv;
+    let scaled = Mat::<f64>::from_fn(n, 1, |i, _| {
+        (hq[(i, 0)] - lambda * p.unit * p.mass[i] * q[i]) / p.mass[i].sqrt()
+    });
+    let y = Mat::<f64>::from_fn(n, m, |i, c| p.constraints[c][i] * p.mass[i].sqrt());
+    let basis = y.qr().compute_Q();
+    let range = basis.subcols(0, m);
+    let projected = &scaled - range * (range.transpose() * &scaled);
+    projected.norm_l2() / p.unit
+}

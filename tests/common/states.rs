@@ -19,7 +19,11 @@ pub fn fluid_to(
     vbar: f64,
     settings: NewtonSettings,
 ) -> (Vesicle, Equilibrium) {
-    let v = ellipsoid(level, aspect);
+    fluid_at(ellipsoid(level, aspect), vbar, settings)
+}
+
+/// The fluid vesicle `v` driven from its own net to reduced volume `vbar` at its area.
+pub fn fluid_at(v: Vesicle, vbar: f64, settings: NewtonSettings) -> (Vesicle, Equilibrium) {
     let g = SurfaceIntegrals::of(&v.surface, &v.mesh.vertices).unwrap();
     let targets = Targets {
         fluid_area: g.area,
