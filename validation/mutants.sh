@@ -52,9 +52,9 @@ PLAN=(
   "src/stability/mod.rs|--test stability|shard 0/3: ::(count_negative|count_below|factor_at|factor_near|zero|residual)( |$)"
   "src/stability/mod.rs|--test stability|shard 1/3: ::(count_negative|count_below|factor_at|factor_near|zero|residual)( |$)"
   "src/stability/mod.rs|--test stability|shard 2/3: ::(count_negative|count_below|factor_at|factor_near|zero|residual)( |$)"
-  "src/solve/kkt.rs|--test newton --test radial|shard 0/3: (::step|::factor|symmetric2_positive|solve2)( |$)"
-  "src/solve/kkt.rs|--test newton --test radial|shard 1/3: (::step|::factor|symmetric2_positive|solve2)( |$)"
-  "src/solve/kkt.rs|--test newton --test radial|shard 2/3: (::step|::factor|symmetric2_positive|solve2)( |$)"
+  "src/solve/kkt.rs|--test newton --test radial|shard 0/2: (::step|::factor)( |$)"
+  "src/solve/kkt.rs|--test newton --test radial|shard 1/2: (::step|::factor)( |$)"
+  "src/numerics/two_by_two.rs|--test two_by_two|all"
   "src/io/run_file.rs|--test hdf5|(RunWriter::|append_row|write_state_core|write_header|StateScalars::of|xdmf_row)"
   "src/subdivision/patch.rs|--test basis|( evaluate|is_regular|control_points)( |$)"
 )

@@ -7,6 +7,7 @@
 //! - [`lanczos`]: thick-restart Lanczos for the extreme eigenvalues of an operator
 //!   self-adjoint in a diagonal inner product;
 //! - [`roots`]: bracketed scalar root finding (Illinois regula falsi);
+//! - [`two_by_two`]: the solve and the inertia of a dense 2×2 system;
 //! - [`continuation`]: pseudo-arclength continuation of `G(u, λ) = 0` with fold and
 //!   branch-point detection and branch switching, on any problem that can factor
 //!   its Jacobian.
@@ -18,3 +19,4 @@ pub mod ordering;
 pub mod random;
 pub mod roots;
 pub mod supernodal;
+pub mod two_by_two;

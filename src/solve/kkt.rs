@@ -54,6 +54,7 @@ use crate::assembly::Assembly;
 use crate::energy::Order;
 use crate::model::{Energies, ModuliValues, State, Targets, Vesicle};
 use crate::numerics::linear::{symmetric_product, FactorError, Inertia, SymmetricFactor};
+use crate::numerics::two_by_two;
 use crate::stability::reduced::ReducedSpace;
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -631,7 +632,8 @@ impl<'a> KktSystem<'a> {
         let schur = [[dot(ca, za), dot(ca, zv)], [dot(cv, za), dot(cv, zv)]];
         let cy = [dot(ca, y), dot(cv, y)];
         timings.solve_s += t.elapsed().as_secs_f64();
-        let reduced_negative = (inertia.negative + symmetric2_positive(schur)).saturating_sub(2);
+        let reduced_negative =
+            (inertia.negative + two_by_two::positive_eigenvalues(schur)).saturating_sub(2);
         Ok(Factored {
             inertia,
             schur,
@@ -654,7 +656,7 @@ impl<'a> KktSystem<'a> {
     pub fn step(&self, f: &Factored, c: [f64; 2]) -> Result<Option<KktStep>, SolveError> {
         self.current(f)?;
         let n = self.dimension();
-        let Some(dl) = solve2(f.schur, [f.cy[0] + c[0], f.cy[1] + c[1]]) else {
+        let Some(dl) = two_by_two::solve(f.schur, [f.cy[0] + c[0], f.cy[1] + c[1]]) else {
             return Ok(None);
         };
         let (y, z) = self.solution.split_at(n);
@@ -692,7 +694,7 @@ impl<'a> KktSystem<'a> {
         for j in 0..k {
             let yj = &y[j * n..(j + 1) * n];
             let col = &mut rhs[j * m..(j + 1) * m];
-            let mu = solve2(f.schur, [dot(ca, yj) - col[n], dot(cv, yj) - col[n + 1]])
+            let mu = two_by_two::solve(f.schur, [dot(ca, yj) - col[n], dot(cv, yj) - col[n + 1]])
                 .ok_or(SolveError::SingularConstraints { iteration: 0 })?;
             for q in 0..n {
                 col[q] = yj[q] - za[q] * mu[0] - zv[q] * mu[1];
@@ -777,7 +779,7 @@ impl<'a> KktSystem<'a> {
             self.project(&mut gv);
             let (ga, gv) = (&ga, &gv);
             let gram = [[dot(ga, ga), dot(ga, gv)], [dot(gv, ga), dot(gv, gv)]];
-            let Some(w) = solve2(gram, c) else {
+            let Some(w) = two_by_two::solve(gram, c) else {
                 return false;
             };
             for (v, p) in x.iter_mut().enumerate() {
@@ -788,29 +790,6 @@ impl<'a> KktSystem<'a> {
         }
         false
     }
-}
-
-/// Solution of the 2×2 system s x = b, `None` when s is (numerically) singular.
-fn solve2(s: [[f64; 2]; 2], b: [f64; 2]) -> Option<[f64; 2]> {
-    let det = s[0][0] * s[1][1] - s[0][1] * s[1][0];
-    if !det.is_finite() || det.abs() <= 1e-300 {
-        return None;
-    }
-    Some([
-        (s[1][1] * b[0] - s[0][1] * b[1]) / det,
-        (s[0][0] * b[1] - s[1][0] * b[0]) / det,
-    ])
-}
-
-/// Number of positive eigenvalues of a symmetric 2×2 matrix.
-fn symmetric2_positive(s: [[f64; 2]; 2]) -> usize {
-    let (a, d, b) = (s[0][0], s[1][1], 0.5 * (s[0][1] + s[1][0]));
-    let disc = ((a - d) * (a - d) / 4.0 + b * b).sqrt();
-    let mid = (a + d) / 2.0;
-    [mid + disc, mid - disc]
-        .iter()
-        .filter(|&&l| l > 0.0)
-        .count()
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
