@@ -489,3 +489,59 @@ fn each_reported_residual_is_the_weinstein_bound_of_its_pair() {
         assert!(nearest <= independent, "{nearest:e} > {independent:e}");
     }
 }
+
+#[test]
+fn a_count_at_an_exactly_singular_shift_is_taken_just_below_it() {
+    // A shift that makes the diagonal entry of a leaf of the elimination exactly zero
+    // gives an exact zero pivot: the factorization fails, and the count is taken
+    // again at σ − 1e-7 max(|σ|, B_f/R⁴). Found by trying, for each reduced dof, the
+    // reduced shifts next to H_jj/(m_j unit) that make H_jj − (σ unit) m_j exactly 0
+    // (the arithmetic of the shifted factorization); a dof that is no leaf gives a
+    // nonzero pivot and one factorization. Sizes 1 and 1/100 (unit 1e8): a step not
+    // relative to max(|σ|, unit) would vanish below the ulp of σ there. (Which side
+    // of σ the second count is taken on shows only when an eigenvalue lies within
+    // 1e-7|σ| of it.)
+    for size in [1.0, 0.01] {
+        let (v, oblate) = oblate_of_size(size);
+        let mut stability = Stability::new(&v).unwrap();
+        let p = stability.reduced_problem(&oblate.state).unwrap();
+        let (col_ptr, row_idx) = (
+            stability.space().col_ptr().to_vec(),
+            stability.space().row_idx().to_vec(),
+        );
+        let mut retried = 0;
+        for j in 0..stability.space().dim() {
+            let Some(d) = (col_ptr[j]..col_ptr[j + 1]).find(|&q| row_idx[q] == j) else {
+                continue;
+            };
+            let (h, m) = (p.hessian[d], p.mass[j]);
+            let mut reduced = h / m / p.unit;
+            for _ in 0..64 {
+                reduced = f64::from_bits(reduced.to_bits() - 1);
+            }
+            let Some(shift) = (0..128)
+                .map(|i| f64::from_bits(reduced.to_bits() + i))
+                .find(|&s| h - (s * p.unit) * m == 0.0)
+            else {
+                continue;
+            };
+            let before = stability.linear_solver().factorizations;
+            let count = stability.count_below(&oblate.state, shift).unwrap();
+            if stability.linear_solver().factorizations - before == 1 {
+                continue;
+            }
+            retried += 1;
+            assert_eq!(stability.linear_solver().factorizations - before, 2);
+            let s = shift * p.unit;
+            let below = (s - 1e-7 * s.abs().max(p.unit)) / p.unit;
+            assert_eq!(count, stability.count_below(&oblate.state, below).unwrap());
+            if retried == 3 {
+                break;
+            }
+        }
+        // Measured (`cargo test --release --test stability -- a_count_at --nocapture`,
+        // temporary print, all dofs tried): 10 and 8 exact zero pivots at sizes 1 and
+        // 1/100, on dofs 0–11 (the base net's vertices), counts 24 and 127.
+        assert!(retried > 0, "size {size}: no exact zero pivot");
+    }
+}
