@@ -6,6 +6,7 @@ mod common;
 
 use common::cli::{arg, fails_with, json, number, stderr, vesicle, write_icosphere};
 use common::icosphere;
+use common::states;
 use nalgebra::Vector3;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -19,7 +20,7 @@ use vesicle::io::run_file::{
 use vesicle::io::IoError;
 use vesicle::model::State;
 use vesicle::model::{Parameters, SurfaceSampler, Vesicle};
-use vesicle::solve::newton::Anchor;
+use vesicle::solve::newton::{Anchor, NewtonSettings};
 
 /// Held by every test of this file for its whole run. The HDF5 library opens files
 /// without close-on-exec, so a child process (a sweep, a Python reader) spawned by one
@@ -104,24 +105,30 @@ fn record(v: &Vesicle, sampler: &SurfaceSampler, k: usize) -> StateRecord {
     record
 }
 
-/// The run file of three made-up states (0, 1, 2), written and finished.
-fn write_round_trip(dir: &Path) -> (PathBuf, RunHeader, RunMesh, State, Vec<StateRecord>) {
-    let v = composite();
-    let sampler = SurfaceSampler::new(&v).unwrap();
+/// The header, mesh and start state of a run of `v`, built on the icosphere of `level`.
+fn run_inputs(v: &Vesicle, sampler: &SurfaceSampler, level: u32) -> (RunHeader, RunMesh, State) {
     let header = RunHeader::new(
-        &v,
-        "icosphere level 3".into(),
+        v,
+        format!("icosphere level {level}"),
         "flat-cap".into(),
         None,
         1e-10,
         40,
     );
-    let mesh = RunMesh::new(&icosphere(3), &v, &sampler);
+    let mesh = RunMesh::new(&icosphere(level), v, sampler);
     let start = State {
         x: v.mesh.vertices.clone(),
         tension: 0.125,
         pressure: -0.5,
     };
+    (header, mesh, start)
+}
+
+/// The run file of three made-up states (0, 1, 2), written and finished.
+fn write_round_trip(dir: &Path) -> (PathBuf, RunHeader, RunMesh, State, Vec<StateRecord>) {
+    let v = composite();
+    let sampler = SurfaceSampler::new(&v).unwrap();
+    let (header, mesh, start) = run_inputs(&v, &sampler, 3);
     let path = dir.join("run.h5");
     let mut writer = RunWriter::create(&path, &header, &mesh, &start, false).unwrap();
     let records: Vec<StateRecord> = (0..3).map(|k| record(&v, &sampler, k)).collect();
@@ -651,20 +658,7 @@ fn the_membrane_rule_is_stored_and_older_files_read_as_full() {
     };
     let v = Vesicle::new(&icosphere(2), parameters).unwrap();
     let sampler = SurfaceSampler::new(&v).unwrap();
-    let header = RunHeader::new(
-        &v,
-        "icosphere level 2".into(),
-        "flat-cap".into(),
-        None,
-        1e-10,
-        40,
-    );
-    let mesh = RunMesh::new(&icosphere(2), &v, &sampler);
-    let start = State {
-        x: v.mesh.vertices.clone(),
-        tension: 0.0,
-        pressure: 0.0,
-    };
+    let (header, mesh, start) = run_inputs(&v, &sampler, 2);
     let path = dir.join("run.h5");
     RunWriter::create(&path, &header, &mesh, &start, false)
         .unwrap()
@@ -1292,4 +1286,63 @@ fn reports_summarize_long_series_and_plots_say_what_they_drop() {
     let report: Value =
         serde_json::from_str(common::cli::stdout(&out).lines().last().unwrap()).unwrap();
     assert_eq!(report["series"][0]["dropped_outside_reference"], 1);
+}
+
+#[test]
+fn the_writer_keeps_a_file_unless_forced_and_appends_to_a_run_without_states() {
+    let _serial = serial();
+    let dir = scratch_dir("writer");
+    let v = composite();
+    let sampler = SurfaceSampler::new(&v).unwrap();
+    let (header, mesh, start) = run_inputs(&v, &sampler, 3);
+    let path = dir.join("run.h5");
+    std::fs::write(&path, b"not a run file").unwrap();
+    let err = RunWriter::create(&path, &header, &mesh, &start, false)
+        .err()
+        .unwrap();
+    assert!(matches!(err, IoError::WouldOverwrite { .. }), "{err}");
+    assert_eq!(std::fs::read(&path).unwrap(), b"not a run file");
+
+    // Forced, and stopped before its first state: a run with no states, incomplete.
+    drop(RunWriter::create(&path, &header, &mesh, &start, true).unwrap());
+    let run = RunFile::open(&path).unwrap();
+    assert!(run.n_states() == 0 && !run.is_complete());
+    drop(run);
+    let mut writer = RunWriter::append(&path).unwrap();
+    assert_eq!(writer.n_states(), 0);
+    assert_eq!(writer.append_state(&record(&v, &sampler, 0)).unwrap(), 0);
+    writer.finish().unwrap();
+    let run = RunFile::open(&path).unwrap();
+    assert!(run.n_states() == 1 && run.is_complete());
+    // The first state is the origin of the displacements: its own are zero.
+    let displacement = run.field(0, "displacement").unwrap();
+    assert!(!displacement.data.is_empty());
+    assert!(displacement.data.iter().all(|&d| d == 0.0));
+}
+
+#[test]
+fn a_stored_composite_state_has_the_solid_area_fraction_of_its_control_points() {
+    let _serial = serial();
+    let dir = scratch_dir("fraction");
+    let (v, eq) = states::composite(2, 1e-2, NewtonSettings::default());
+    let sampler = SurfaceSampler::new(&v).unwrap();
+    let mut r = record(&v, &sampler, 0);
+    r.state = eq.state.clone();
+    r.limit_points = v.surface.limit_positions(&eq.state.x);
+    r.surface = sampler.sample(&v, &eq.state.x).unwrap();
+    r.scalars = StateScalars::of(&v, &eq, 0.9);
+    let (header, mesh, _) = run_inputs(&v, &sampler, 2);
+    let path = dir.join("run.h5");
+    let mut writer = RunWriter::create(&path, &header, &mesh, &eq.state, false).unwrap();
+    writer.append_state(&r).unwrap();
+    writer.finish().unwrap();
+
+    let stored = RunFile::open(&path).unwrap().state(0).unwrap();
+    let e = v.energies(&stored.state.x);
+    let fraction = e.solid_area / (e.solid_area + e.fluid_area);
+    let written = stored.scalars.solid_area_fraction.unwrap();
+    assert!(
+        (written - fraction).abs() < 1e-14,
+        "{written} vs {fraction}"
+    );
 }
