@@ -1346,3 +1346,55 @@ fn a_stored_composite_state_has_the_solid_area_fraction_of_its_control_points() 
         "{written} vs {fraction}"
     );
 }
+
+#[test]
+fn a_run_killed_inside_a_states_write_is_appended_to_from_its_last_whole_state() {
+    // What a kill between a state's first write and its n_states update leaves: a
+    // group states/3, one more row in every /branch column, and a column that first
+    // appeared with that state. Appending removes all three and goes on at state 3.
+    use hdf5_metno as h5;
+    let _serial = serial();
+    let dir = scratch_dir("killed-inside");
+    let (path, _, _, _, _) = write_round_trip(&dir);
+    {
+        let file = h5::File::open_rw(&path).unwrap();
+        let branch = file.group("branch").unwrap();
+        for name in branch.member_names().unwrap() {
+            branch.dataset(&name).unwrap().resize(4).unwrap();
+        }
+        let late = branch
+            .new_dataset::<f64>()
+            .shape(h5::SimpleExtents::resizable([1]))
+            .chunk(1)
+            .create("late")
+            .unwrap();
+        late.new_attr::<u64>()
+            .create("first_state")
+            .unwrap()
+            .write_scalar(&3u64)
+            .unwrap();
+        file.create_group("states/3").unwrap();
+    }
+    let writer = RunWriter::append(&path).unwrap();
+    assert_eq!(writer.n_states(), 3);
+    drop(writer);
+    {
+        let run = RunFile::open(&path).unwrap();
+        assert!(!run.is_complete());
+        let columns = run.branch().unwrap();
+        assert!(columns.iter().all(|c| c.name != "late"));
+        for c in &columns {
+            assert_eq!(c.first_state + c.values.len(), 3, "column {}", c.name);
+        }
+        assert!(run.state(3).is_err());
+        branch_is_the_states_scalars(&run);
+    }
+    let v = composite();
+    let sampler = SurfaceSampler::new(&v).unwrap();
+    let mut writer = RunWriter::append(&path).unwrap();
+    assert_eq!(writer.append_state(&record(&v, &sampler, 3)).unwrap(), 3);
+    writer.finish().unwrap();
+    let run = RunFile::open(&path).unwrap();
+    assert!(run.is_complete() && run.n_states() == 4);
+    branch_is_the_states_scalars(&run);
+}
