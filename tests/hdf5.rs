@@ -19,7 +19,7 @@ use vesicle::io::run_file::{
 };
 use vesicle::io::IoError;
 use vesicle::model::State;
-use vesicle::model::{Parameters, SurfaceSampler, Vesicle};
+use vesicle::model::{Parameter, Parameters, SurfaceSampler, Vesicle};
 use vesicle::solve::newton::{Anchor, NewtonSettings};
 
 /// Held by every test of this file for its whole run. The HDF5 library opens files
@@ -1397,4 +1397,34 @@ fn a_run_killed_inside_a_states_write_is_appended_to_from_its_last_whole_state()
     let run = RunFile::open(&path).unwrap();
     assert!(run.is_complete() && run.n_states() == 4);
     branch_is_the_states_scalars(&run);
+}
+
+#[test]
+fn the_branch_table_keeps_its_parameter_and_refuses_another_once_it_has_states() {
+    let _serial = serial();
+    let dir = scratch_dir("continued");
+    let v = composite();
+    let sampler = SurfaceSampler::new(&v).unwrap();
+    let (header, mesh, start) = run_inputs(&v, &sampler, 3);
+    let path = dir.join("run.h5");
+    let mut writer = RunWriter::create(&path, &header, &mesh, &start, false).unwrap();
+    // Without states the table may still be given any parameter, the last one kept.
+    writer.set_continued(Parameter::Tbar, true).unwrap();
+    writer.set_continued(Parameter::Beta, false).unwrap();
+    writer.append_state(&record(&v, &sampler, 0)).unwrap();
+    writer.set_continued(Parameter::Beta, false).unwrap();
+    // With one, another parameter or another scale is refused.
+    for (parameter, log) in [(Parameter::Tbar, false), (Parameter::Beta, true)] {
+        let err = writer
+            .set_continued(parameter, log)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("its trace is in beta") && err.contains("nothing was written"),
+            "{err}"
+        );
+    }
+    writer.finish().unwrap();
+    let run = RunFile::open(&path).unwrap();
+    assert_eq!(run.continued().unwrap(), (Parameter::Beta, false));
 }

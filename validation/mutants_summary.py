@@ -60,50 +60,68 @@ def main():
         sys.exit(f"no outcomes under {ROOT}")
     print(
         "| file | mutants taken | caught | missed | unviable | timed out | missed / viable "
-        "| still missed after recheck | hours |"
+        "| still missed after recheck (/ viable) | hours |"
     )
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     total = dict.fromkeys(KINDS.values(), 0)
     still_total = 0
     hours = 0.0
     notable = []
+    # A file run in shards (<file>.shard-K-of-N) is one row: its parts summed.
+    by_file = {}
     for folder in folders:
-        rows = outcomes(folder)
+        by_file.setdefault(folder.name.split(".shard-")[0], []).append(folder)
+    for parts in by_file.values():
         counts = dict.fromkeys(KINDS.values(), 0)
-        # The rounds in order: a later one's outcome replaces an earlier one's.
-        rechecked = {}
-        for n, recheck in enumerate(recheck_rounds(folder), start=1):
-            for kind, name, _, _ in outcomes(recheck):
-                rechecked[name] = (kind, n)
         still = 0
-        for kind, name, _, _ in rows:
-            counts[kind] += 1
-            if kind in ("missed", "timeout"):
-                after = rechecked.get(name)
-                if after is None or after[0] != "caught":
-                    still += 1
-                notable.append((kind, name, after))
-        still_total += still
-        taken_file = folder / "taken"
-        taken = taken_file.read_text().strip() if taken_file.is_file() else "all"
+        h = 0.0
+        takens = []
+        name = parts[0].name
+        for folder in parts:
+            rows = outcomes(folder)
+            # The rounds in order: a later one's outcome replaces an earlier one's.
+            rechecked = {}
+            for n, recheck in enumerate(recheck_rounds(folder), start=1):
+                for kind, mutant, _, _ in outcomes(recheck):
+                    rechecked[mutant] = (kind, n)
+            for kind, mutant, _, _ in rows:
+                counts[kind] += 1
+                if kind in ("missed", "timeout"):
+                    after = rechecked.get(mutant)
+                    if after is None or after[0] != "caught":
+                        still += 1
+                    notable.append((kind, mutant, after))
+            h += sum(sec for _, _, sec, _ in rows) / 3600
+            taken_file = folder / "taken"
+            takens.append(taken_file.read_text().strip() if taken_file.is_file() else "all")
+            if rows:
+                name = rows[0][3]
+        taken = takens[0]
+        if len(parts) > 1:
+            # "shard K/N: PATTERN" for each part: the pattern, and how many of its N.
+            pattern = taken.split(": ", 1)[1]
+            of = taken.split("/", 1)[1].split(":", 1)[0]
+            taken = f"{len(parts)} of {of} shards: {pattern}"
         taken = taken.replace("|", "\\|")  # a regex's alternatives, inside a table
+        still_total += still
+        hours += h
         viable = counts["caught"] + counts["missed"]
         share = f"{100 * counts['missed'] / viable:.1f} %" if viable else "-"
-        h = sum(s for _, _, s, _ in rows) / 3600
-        hours += h
+        still_share = f"{100 * still / viable:.1f} %" if viable else "-"
         for k in total:
             total[k] += counts[k]
-        name = rows[0][3] if rows else folder.name
         print(
             f"| {name} | `{taken}` | {counts['caught']} | {counts['missed']} | "
-            f"{counts['unviable']} | {counts['timeout']} | {share} | {still} | {h:.2f} |"
+            f"{counts['unviable']} | {counts['timeout']} | {share} | {still} ({still_share}) "
+            f"| {h:.2f} |"
         )
     viable = total["caught"] + total["missed"]
     share = f"{100 * total['missed'] / viable:.1f} %" if viable else "-"
+    still_share = f"{100 * still_total / viable:.1f} %" if viable else "-"
     print(
         f"| **total** | | **{total['caught']}** | **{total['missed']}** | "
-        f"{total['unviable']} | {total['timeout']} | **{share}** | **{still_total}** "
-        f"| {hours:.2f} |"
+        f"{total['unviable']} | {total['timeout']} | **{share}** | "
+        f"**{still_total} ({still_share})** | {hours:.2f} |"
     )
     if notable:
         print()
