@@ -23,7 +23,11 @@ fn the_solve_satisfies_the_system_and_refuses_a_singular_one() {
         "{x:?}"
     );
 
+    // Measured (`cargo test --release --test two_by_two -- --nocapture`): the largest
+    // residual over the 200 systems, relative to max(|x|, 1), printed; 1e-13 is over
+    // 10x the 7.4e-15 of 1e5 such systems.
     let mut rng = Rng(0x2b2);
+    let mut worst: f64 = 0.0;
     for _ in 0..200 {
         let s = [[rng.next(), rng.next()], [rng.next(), rng.next()]];
         let b = [rng.next(), rng.next()];
@@ -35,10 +39,11 @@ fn the_solve_satisfies_the_system_and_refuses_a_singular_one() {
         let scale = x[0].abs().max(x[1].abs()).max(1.0);
         for row in 0..2 {
             let r = s[row][0] * x[0] + s[row][1] * x[1] - b[row];
-            // Round-off of Cramer's rule at |det| ≥ 1e-3: a few 1e-16 × 1/|det|.
-            assert!(r.abs() < 1e-12 * scale, "row {row}: residual {r:e}");
+            worst = worst.max(r.abs() / scale);
         }
     }
+    println!("largest relative residual {worst:e}");
+    assert!(worst < 1e-13, "residual {worst:e}");
 
     // Singular: exactly (rank one), below the threshold, or not finite.
     assert_eq!(solve([[1.0, 2.0], [2.0, 4.0]], [1.0, 1.0]), None);
