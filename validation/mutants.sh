@@ -118,21 +118,32 @@ mutate() {
   # Exit codes 2 (missed mutants) and 3 (timeouts) are results, not failures.
   (cd "$tree" && nice -n 10 cargo mutants --in-place --file "$file" --output "$tree" \
     --cargo-arg=--release "${cargo_args[@]}" "$@" --baseline=skip \
-    --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout "${MUTANTS_BUILD_TIMEOUT:-3600}" --no-shuffle) ||
+    --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout "${MUTANTS_BUILD_TIMEOUT:-3600}" --no-shuffle \
+    ${filters[@]+-- "${filters[@]}"}) ||
     { rc=$?; [[ $rc == 2 || $rc == 3 ]] || exit $rc; }
   mkdir -p "$dir"
   cp "$tree"/mutants.out/{caught,missed,unviable,timeout}.txt "$dir"/ 2>/dev/null || true
   cp "$tree"/mutants.out/outcomes.json "$dir"/
   echo "$commit" >"$dir/commit"
+  if [[ ${#filters[@]} -gt 0 ]]; then echo "${filters[*]}" >"$dir/test-filter"; fi
 }
+filters=()
 
 # `--recheck`: the mutants of every done file still missed or timed out (by its first
 # run, or by its last recheck if it had one), run again on the committed sources of
 # now (after the tests that kill them were added), saved in <file>/recheck/, then
 # <file>/recheck-2/, and so on. The names carry line numbers, so this holds only while
 # the mutated file itself is unchanged; a name that no longer matches is reported.
+#
+# MUTANTS_RECHECK_TESTS="name ..." restricts a recheck round to the tests whose names
+# contain one of the words (the tests added to kill the missed mutants; saved in the
+# round's test-filter file): a mutant they catch is caught by the file's whole
+# selection, and one they miss was missed by the rest of it already, as long as those
+# other tests are unchanged since the first run. It saves their run time, not the
+# build's.
 if [[ "${1:-}" == "--recheck" ]]; then
   shift
+  read -r -a filters <<<"${MUTANTS_RECHECK_TESTS:-}"
   for entry in "${PLAN[@]}"; do
     IFS='|' read -r file tests taken <<<"$entry"
     if [[ $# -gt 0 && ! " $* " == *" $file "* ]]; then continue; fi
