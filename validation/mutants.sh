@@ -119,7 +119,7 @@ mutate() {
   (cd "$tree" && nice -n 10 cargo mutants --in-place --file "$file" --output "$tree" \
     --cargo-arg=--release "${cargo_args[@]}" "$@" --baseline=skip \
     --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout "${MUTANTS_BUILD_TIMEOUT:-3600}" --no-shuffle \
-    ${filters[@]+-- "${filters[@]}"}) ||
+    ${filters[@]+-- -- "${filters[@]}"}) ||
     { rc=$?; [[ $rc == 2 || $rc == 3 ]] || exit $rc; }
   mkdir -p "$dir"
   cp "$tree"/mutants.out/{caught,missed,unviable,timeout}.txt "$dir"/ 2>/dev/null || true
@@ -140,7 +140,8 @@ filters=()
 # round's test-filter file): a mutant they catch is caught by the file's whole
 # selection, and one they miss was missed by the rest of it already, as long as those
 # other tests are unchanged since the first run. It saves their run time, not the
-# build's.
+# build's. (cargo-mutants passes what follows its `--` to `cargo test`, so the names
+# follow a second `--`, for the test binaries.)
 if [[ "${1:-}" == "--recheck" ]]; then
   shift
   read -r -a filters <<<"${MUTANTS_RECHECK_TESTS:-}"
