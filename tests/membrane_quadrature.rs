@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::dense::dense_eigenvalues;
+use common::dense::{dense_eigenvalues, dense_symmetric};
 use common::restricted::Restricted;
 use common::{displaced, icosphere};
 use faer::{Mat, Side};
@@ -161,15 +161,7 @@ fn flat_patch_zero_modes(v: &Vesicle) -> [usize; 2] {
     patch.sort_unstable();
     patch.dedup();
     let pattern = v.assembler.pattern();
-    let n = pattern.n_dofs();
-    let mut dense = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        for p in pattern.col_ptr()[j]..pattern.col_ptr()[j + 1] {
-            let r = pattern.row_idx()[p];
-            dense[(r, j)] = ws.hessian[p];
-            dense[(j, r)] = ws.hessian[p];
-        }
-    }
+    let dense = dense_symmetric(pattern.col_ptr(), pattern.row_idx(), &ws.hessian);
     // In-plane (x, y) and out-of-plane (z) components: the reference is the plane
     // z = const, where the two blocks decouple (no stress, no curvature).
     [&[0usize, 1][..], &[2usize][..]].map(|components| {

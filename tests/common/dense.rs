@@ -13,15 +13,8 @@ pub fn dense_eigenvalues(stability: &Stability, p: &ReducedProblem) -> Vec<f64> 
     let n = space.dim();
     let m = p.constraints.len();
     let root: Vec<f64> = p.mass.iter().map(|x| x.sqrt()).collect();
-    let mut a = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        for q in space.col_ptr()[j]..space.col_ptr()[j + 1] {
-            let i = space.row_idx()[q];
-            let v = p.hessian[q] / (root[i] * root[j]);
-            a[(i, j)] = v;
-            a[(j, i)] = v;
-        }
-    }
+    let h = dense_symmetric(space.col_ptr(), space.row_idx(), &p.hessian);
+    let a = Mat::<f64>::from_fn(n, n, |i, j| h[(i, j)] / (root[i] * root[j]));
     let y = Mat::<f64>::from_fn(n, m, |i, c| p.constraints[c][i] * root[i]);
     let q = y.qr().compute_Q();
     let null = q.subcols(m, n - m);
@@ -41,14 +34,7 @@ pub fn dense_residual(stability: &Stability, p: &ReducedProblem, lambda: f64, q:
     let space = stability.space();
     let n = space.dim();
     let m = p.constraints.len();
-    let mut h = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        for k in space.col_ptr()[j]..space.col_ptr()[j + 1] {
-            let i = space.row_idx()[k];
-            h[(i, j)] = p.hessian[k];
-            h[(j, i)] = p.hessian[k];
-        }
-    }
+    let h = dense_symmetric(space.col_ptr(), space.row_idx(), &p.hessian);
     let qv = Mat::<f64>::from_fn(n, 1, |i, _| q[i]);
     let hq = &h * &qv;
     let scaled = Mat::<f64>::from_fn(n, 1, |i, _| {
@@ -59,4 +45,18 @@ pub fn dense_residual(stability: &Stability, p: &ReducedProblem, lambda: f64, q:
     let range = basis.subcols(0, m);
     let projected = &scaled - range * (range.transpose() * &scaled);
     projected.norm_l2() / p.unit
+}
+
+/// The dense symmetric matrix of an upper-triangle CSC (`col_ptr`, `row_idx`, `values`).
+pub fn dense_symmetric(col_ptr: &[usize], row_idx: &[usize], values: &[f64]) -> Mat<f64> {
+    let n = col_ptr.len() - 1;
+    let mut a = Mat::<f64>::zeros(n, n);
+    for j in 0..n {
+        for q in col_ptr[j]..col_ptr[j + 1] {
+            let i = row_idx[q];
+            a[(i, j)] = values[q];
+            a[(j, i)] = values[q];
+        }
+    }
+    a
 }
