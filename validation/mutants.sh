@@ -78,6 +78,9 @@ if [[ "${1:-}" == "--list" ]]; then
   exit 0
 fi
 
+# The system libraries the build and the tests link or call (HDF5 first of all): on a
+# machine without them every mutant fails to build and counts as unviable.
+bash .ci/setup
 if ! cargo mutants --version 2>/dev/null | grep -q "$MUTANTS_VERSION"; then
   cargo install cargo-mutants --locked --version "$MUTANTS_VERSION"
 fi
@@ -121,6 +124,14 @@ mutate() {
     --timeout "${MUTANTS_TIMEOUT:-300}" --build-timeout "${MUTANTS_BUILD_TIMEOUT:-3600}" --no-shuffle \
     ${filters[@]+-- -- "${filters[@]}"}) ||
     { rc=$?; [[ $rc == 2 || $rc == 3 ]] || exit $rc; }
+  # A run in which no mutant built at all is a broken build (a missing library, a
+  # failing dependency), not a result: it is not saved, so that the file stays pending.
+  local out=$tree/mutants.out built
+  built=$(cat "$out"/{caught,missed,timeout}.txt 2>/dev/null | wc -l)
+  if [[ $built == 0 && -s $out/unviable.txt ]]; then
+    echo "$file: no mutant built (see $out/log/); nothing saved" >&2
+    exit 1
+  fi
   mkdir -p "$dir"
   cp "$tree"/mutants.out/{caught,missed,unviable,timeout}.txt "$dir"/ 2>/dev/null || true
   cp "$tree"/mutants.out/outcomes.json "$dir"/
