@@ -365,3 +365,12 @@ fn the_kkt_system_reuses_an_assembly_only_of_the_same_state_and_moduli() {
     kkt.adopt_trial();
     assert_eq!(loaded_bits(&mut kkt, &a, &anchor, &targets).1, 0);
 }
+
+/// One Newton step of the bordered system solves it, at δ = 0 and at a shift that
+/// changes the step, and a stale factorization is refused (common::kkt): a composite
+/// away from equilibrium and off its constraints, level 2.
+#[test]
+fn a_kkt_step_solves_its_bordered_system_and_a_stale_factorization_is_refused() {
+    let v = states::composite_vesicle(2, 1e-2);
+    common::kkt::check_steps(&v, 11);
+}

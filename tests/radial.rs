@@ -371,3 +371,30 @@ fn a_radial_composite_has_the_same_pressure_by_any_path() {
     println!("P̄ {} against {}: {d:e}", pressure(&via), pressure(&direct));
     assert!(d < 1e-9, "{d:e}");
 }
+
+/// The restricted step solves the restricted bordered system (common::kkt), at δ = 0
+/// and at a shift (the mass on one ray coordinate per fluid vertex), and moves every
+/// fluid vertex along its ray: measured |δx_i × d_i| up to 3.5e-15 of the largest
+/// |δx_i| (`cargo test --release --test radial kkt_step -- --nocapture`; δx = y − Zδλ
+/// cancels on some rays), asserted at 3e-14.
+#[test]
+fn a_radial_kkt_step_solves_its_restricted_bordered_system() {
+    let v = composite();
+    let rays = v.fluid_rays().unwrap();
+    let fluid = v.fluid_vertices();
+    for step in common::kkt::check_steps(&v, 13) {
+        let dx: Vec<nalgebra::Vector3<f64>> = step
+            .dx
+            .chunks(3)
+            .map(|d| nalgebra::Vector3::new(d[0], d[1], d[2]))
+            .collect();
+        let largest = dx.iter().map(|d| d.norm()).fold(0.0, f64::max);
+        let off = (0..dx.len())
+            .filter(|&i| fluid[i])
+            .map(|i| dx[i].cross(&rays[i]).norm())
+            .fold(0.0, f64::max)
+            / largest;
+        println!("off the rays: {off:.1e} of the largest |δx_i|");
+        assert!(off < 3e-14, "{off:e}");
+    }
+}

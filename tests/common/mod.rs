@@ -4,6 +4,7 @@
 pub mod campaign;
 pub mod cli;
 pub mod dense;
+pub mod kkt;
 pub mod reference;
 pub mod restricted;
 pub mod states;
