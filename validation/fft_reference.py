@@ -52,13 +52,15 @@ law reaches zero.  The right-hand side is continuous there (S_θ → 0 from both
 Start and shooting.  At the pole the stress is isotropic, S_s = S_θ = S₀, so
 λ_s = λ_θ = λ₀ = √(1 + 2S₀/(C(1 + ν))), and the cap is spherical to first order with
 curvature P/(2S₀): r = λ₀ρ, φ = λ₀ρP/(2S₀), N = λ₀ρS₀ (errors O(ρ³), started at
-ρ = 1e-9 W).  S₀ is found by bisection on T_s(W) = N/r at ρ = W equal to γ (tension
-rising with S₀; a pole tension so low that the disc curls up counts as too low).
-Fixed-step RK4; the step's effect on L/W is measured and reported (`--check`).
+ρ = 1e-9 W).  S₀ solves T_s(W) = N/r at ρ = W equal to γ: a bracket in log S₀
+narrowed by 8 trials per round.  Of the roots, the largest is taken: the one that a
+rising tension connects to the flat disc (below it, discs bent past a hemisphere can
+reach γ again; a disc that curls up counts as too low).  Fixed-step RK4; the step's
+effect on L/W is measured and reported (`--check`).
 
 Onset γ̃_c(Φ, ν): the largest γ̃ at which the disc is taut everywhere, i.e. where
-S_θ(W) = 0 on the unrelaxed (Hookean everywhere) solution; found by the secant method
-in log γ̃.
+S_θ(W) = 0 on the unrelaxed (Hookean everywhere) solution; bracketed in log γ̃ by 8
+trials per round, then interpolated linearly between the bracket's ends.
 
 Small slope.  For W ≪ R every quantity in the core depends on its own radius ℓ, its rim
 tension γW/ℓ (the annulus carries N = const, so T_s = γW/r) and P only through
@@ -236,6 +238,7 @@ def onset(phi, nu, pressure=2.0, steps=STEPS, points=8, rounds=7):
 
 
 def small_slope_law(tension, onset_tension):
+    """The paper's law L/W = 1 − (γ̃/γ̃_c)^{1/5} below γ̃_c, 0 above."""
     return np.where(tension < onset_tension, 1.0 - (tension / onset_tension) ** 0.2, 0.0)
 
 
@@ -251,13 +254,15 @@ def check():
     err = np.max(np.abs(lw - small_slope_law(tensions, g_c)))
     print(f"small slope (W/R = 0.02, ν = 1/3): onset γ̃_c = {g_c:.5f}; "
           f"max |L/W − (1 − (γ̃/γ̃_c)^(1/5))| = {err:.2e} at γ̃ = {tensions}")
-    ok &= err < 1e-3
+    # Measured 4.4e-6 (the steps' error); asserted at 7x.
+    ok &= err < 3e-5
     # Steps, at Φ = 0.15 (the finite-slope case furthest from that limit).
     tensions = np.array([1e-3, 1e-2, 0.1])
     runs = {st: Disc(0.15, nu, tensions, steps=st).wrinkle_length() for st in (500, 1000, 2000)}
     d1 = np.max(np.abs(runs[500] - runs[1000]))
     d2 = np.max(np.abs(runs[1000] - runs[2000]))
     print(f"Φ = 0.15, L/W at 500/1000/2000 RK4 steps: largest changes {d1:.1e}, {d2:.1e}")
+    # Measured 9.8e-7; asserted at 10x.
     ok &= d2 < 1e-5
     # The unrelaxed solution has no kink: its rim hoop stress converges at RK4's order.
     sig = [Disc(0.15, nu, [1e-2], steps=st).shoot(relaxed=False)[0][0]
