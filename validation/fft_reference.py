@@ -8,7 +8,8 @@ compared with (validation/FFT_REFERENCE.md).
 
 Usage:
     python3 validation/fft_reference.py            # the tables and the figure
-    python3 validation/fft_reference.py --check    # the self-checks only (about 1 min)
+    python3 validation/fft_reference.py --check    # the self-checks only (about 2 min)
+    python3 validation/fft_reference.py --lookup 0.15 0.3 0.36   # L/W from the tables
 
 (numpy only; matplotlib for the figure.)  Writes validation/data/fft-reference.csv
 (phi, nu, strain_tension, L_over_W_reference, L_over_W_small_slope_law),
@@ -281,7 +282,14 @@ def main():
     ap.add_argument("--nu", type=float, default=1.0 / 3.0, help="Poisson ratio (default 1/3)")
     ap.add_argument("--pressure", type=float, default=2.0, help="PR/γ (default 2)")
     ap.add_argument("--phi", type=float, nargs="+", default=[0.01, 0.03, 0.08, 0.15])
+    ap.add_argument("--lookup", type=float, nargs="+", metavar=("PHI", "GAMMA"),
+                    help="L/W at the tensions GAMMA… for a Φ of the committed table "
+                    "(interpolated in log γ̃), without computing")
     args = ap.parse_args()
+    if args.lookup is not None:
+        if len(args.lookup) < 2:
+            sys.exit("--lookup: give Φ and at least one γ̃")
+        sys.exit(lookup(args.lookup[0], args.lookup[1:], args.nu))
     if not 0.0 <= args.nu < 1.0:
         sys.exit(f"--nu: {args.nu} is outside [0, 1)")
     if args.pressure <= 0.0:
@@ -292,6 +300,27 @@ def main():
     if args.check:
         sys.exit(0 if check() else 1)
     raise SystemExit(write_tables(args))
+
+
+def lookup(phi, tensions, nu):
+    """Prints L/W of the committed tables at (Φ, γ̃) for each γ̃, linear in log γ̃
+    between the table's tensions and 0 at and above the onset."""
+    data = os.path.join(HERE, "data")
+    with open(os.path.join(data, "fft-reference.csv")) as f:
+        rows = [r for r in csv.DictReader(f)
+                if float(r["phi"]) == phi and abs(float(r["nu"]) - nu) < 1e-9]
+    with open(os.path.join(data, "fft-onset-reference.csv")) as f:
+        onsets = [float(r["onset_reference"]) for r in csv.DictReader(f)
+                  if float(r["phi"]) == phi and abs(float(r["nu"]) - nu) < 1e-9]
+    if not rows or not onsets:
+        return f"--lookup: Φ = {phi}, ν = {nu:.4g} is not in the tables (run without --lookup)"
+    g = np.array([float(r["strain_tension"]) for r in rows] + [onsets[0]])
+    lw = np.array([float(r["L_over_W_reference"]) for r in rows] + [0.0])
+    for t in tensions:
+        if not g[0] <= t:
+            return f"--lookup: γ̃ = {t} is below the table's {g[0]}"
+        print(f"Φ = {phi}, γ̃ = {t}: L/W = {np.interp(math.log(t), np.log(g), lw):.4f}")
+    return 0
 
 
 def write_tables(args):
