@@ -52,7 +52,8 @@ pub fn check_steps(v: &Vesicle, seed: u64) -> Vec<KktStep> {
     }
     let areas = lumped_areas(v, &s.x);
     let mean_area = areas.iter().sum::<f64>() / areas.len() as f64;
-    let scale = force.iter().map(|f| f * f).sum::<f64>().sqrt() + c[0].hypot(c[1]);
+    let norm = |u: &[f64]| u.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let scale = norm(&force) + c[0].hypot(c[1]);
 
     let mut steps = Vec::new();
     for (k, shift) in [0.0, 0.3].into_iter().enumerate() {
@@ -73,15 +74,13 @@ pub fn check_steps(v: &Vesicle, seed: u64) -> Vec<KktStep> {
             out[q] += shifted;
             kdx[q] += shifted;
         }
-        let residual = (0..n)
-            .map(|q| (out[q] + force[q]).powi(2))
-            .sum::<f64>()
-            .sqrt()
-            + (out[n] + c[0]).hypot(out[n + 1] + c[1]);
+        for (o, f) in out.iter_mut().zip(&force) {
+            *o += f;
+        }
+        let residual = norm(&out[..n]) + (out[n] + c[0]).hypot(out[n + 1] + c[1]);
         let curvature: f64 = step.dx.iter().zip(&kdx).map(|(a, b)| a * b).sum();
         // The reported curvature is δX·(−P(r + ∇S)) + c·δλ, a difference of larger
         // terms: its error is relative to their size.
-        let norm = |u: &[f64]| u.iter().map(|a| a * a).sum::<f64>().sqrt();
         let terms =
             norm(&step.dx) * norm(&force) + c[0].hypot(c[1]) * step.dtension.hypot(step.dpressure);
         let off = (step.curvature - curvature).abs() / terms;
