@@ -311,3 +311,82 @@ fn reference_table() {
         }
     }
 }
+
+/// The equal-area map of the unit sphere onto a shape: the poles and the equator go
+/// to the shape's, every image lies on the meridian, and a direction at cos θ = c
+/// goes to the point whose cap from the lower pole holds (1 + c)/2 of the area
+/// (both measured on the meridian samples, independently of the map's own tables).
+#[test]
+fn the_equal_area_map_keeps_cap_areas_and_lands_on_the_meridian() {
+    use nalgebra::Vector3;
+    for (branch, vbar) in [(Branch::Prolate, 0.6), (Branch::Oblate, 0.7)] {
+        let s = solve(branch, vbar, 24).unwrap();
+        let map = s.equal_area_map();
+        let m = &s.meridian;
+        // Cumulative cap area along the samples (pole to pole, trapezoidal in r ds).
+        let mut caps = vec![0.0];
+        for w in m.windows(2) {
+            let ds = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
+            caps.push(caps.last().unwrap() + PI * (w[0][0] + w[1][0]) * ds);
+        }
+        let total = *caps.last().unwrap();
+        let bottom = m[0][1];
+        // (The prolate at v̄ = 0.6 has a waist there: the equator is the middle sample.)
+        let r_equator = m[m.len() / 2][0];
+        let low = map.point(&Vector3::new(0.0, 0.0, -1.0));
+        let high = map.point(&Vector3::new(0.0, 0.0, 1.0));
+        assert!(
+            low.xy().norm() < 1e-12 && (low.z - bottom).abs() < 1e-6,
+            "{low:?} {bottom}"
+        );
+        assert!((high.z + bottom).abs() < 1e-6, "{high:?}");
+        let equator = map.point(&Vector3::new(1.0, 0.0, 0.0));
+        assert!(
+            equator.z.abs() < 1e-9 && (equator.x - r_equator).abs() < 1e-6,
+            "{equator:?} {r_equator}"
+        );
+        let mut last_sample = 0;
+        for k in 1..40 {
+            let c = -1.0 + 2.0 * k as f64 / 40.0;
+            let phi = 0.7 * k as f64;
+            let sin = (1.0 - c * c).sqrt();
+            let p = map.point(&Vector3::new(sin * phi.cos(), sin * phi.sin(), c));
+            let (r, z) = (p.xy().norm(), p.z);
+            // The azimuth is kept.
+            assert!((p.y.atan2(p.x) - phi.sin().atan2(phi.cos())).abs() < 1e-12);
+            // On the meridian: the nearest sample segment passes through (r, z).
+            let distance = m
+                .windows(2)
+                .map(|w| {
+                    let (a, b) = (
+                        Vector3::new(w[0][0], w[0][1], 0.0),
+                        Vector3::new(w[1][0], w[1][1], 0.0),
+                    );
+                    let q = Vector3::new(r, z, 0.0);
+                    let t = ((q - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
+                    (a + t * (b - a) - q).norm()
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(distance < 1e-4, "c = {c}: {distance:e} off the meridian");
+            // Its cap holds the sphere cap's fraction of the area.
+            let k_near = m
+                .iter()
+                .enumerate()
+                .min_by(|a, b| {
+                    let d = |p: &[f64; 2]| (p[0] - r).powi(2) + (p[1] - z).powi(2);
+                    d(a.1).total_cmp(&d(b.1))
+                })
+                .unwrap()
+                .0;
+            let fraction = caps[k_near] / total;
+            assert!(
+                (fraction - 0.5 * (1.0 + c)).abs() < 2e-3,
+                "c = {c}: fraction {fraction}"
+            );
+            // The images advance along the meridian (its z need not: the oblate's
+            // poles are dimpled).
+            assert!(k_near >= last_sample);
+            last_sample = k_near;
+        }
+    }
+}

@@ -194,6 +194,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
     crate::logger::install(crate::logger::raised(args.log, args.louder));
     let convergence_levels = convergence_levels(args.convergence_levels.as_deref())?;
     let bias_free_levels = convergence_levels.clone();
+    let fitted_levels = convergence_levels.clone();
     let convergence_figure = path
         .parent()
         .unwrap_or(std::path::Path::new(""))
@@ -265,6 +266,13 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
         },
         Plan {
             full_only: true,
+            name: "fitted-nets",
+            run: Box::new(move || studies::fitted_nets(&fitted_levels)),
+            title: "Radial fluid motion on nets fitted to the shape",
+            what: "The three cases of the bias-free study (prolate v̄ = 0.8 and 0.6, oblate v̄ = 0.7), radial fluid motion, minimizing Newton solver, on Loop-spaced sphere nets of levels 3-5 (--convergence-levels for more) mapped onto each case's axisymmetric reference (48 modes) by the equal-area map (a direction at polar angle θ goes, at its azimuth, to the point whose cap from the lower pole holds the fraction (1 + cos θ)/2 of the area): the net's points are the start and fix the rays. Errors against the reference, observed orders, scale identity, tangential residual, n_neg, iterations and wall time as in the bias-free study, and the fitted net's quality; reported as measured, no tolerance (method: src/studies/bias_free.rs, fitted_nets).",
+        },
+        Plan {
+            full_only: true,
             name: "convergence",
             run: Box::new(move || studies::convergence(&convergence_levels, &convergence_figure)),
             title: "Error against run time: mesh convergence of Ē, γ̄ and P̄",
@@ -292,7 +300,7 @@ pub fn run(args: &ValidateArgs) -> Result<Report> {
             return Err(Error::Parameter {
                 field: "only",
                 value: name.clone(),
-                allowed: "sphere-geometry, quadrature, derivatives, fluid-branches, composite-states, fluid-traces, stiff-cases, bias-free, convergence, inflation",
+                allowed: "sphere-geometry, quadrature, derivatives, fluid-branches, composite-states, fluid-traces, stiff-cases, bias-free, fitted-nets, convergence, inflation",
             });
         }
     }

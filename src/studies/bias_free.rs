@@ -30,7 +30,7 @@ use super::{fluid_state_on, Section};
 use std::fmt::Write;
 use std::time::Instant;
 use vesicle::error::Result;
-use vesicle::mesh::MeshQuality;
+use vesicle::mesh::{MeshQuality, TriMesh};
 use vesicle::model::{FluidMotion, Parameters, ReducedScalars, Targets, Vesicle};
 use vesicle::solve::newton::{Mode, NewtonSettings, NewtonSolver};
 use vesicle::subdivision::sphere::loop_sphere;
@@ -98,14 +98,9 @@ fn scale_identity(scalars: &ReducedScalars) -> f64 {
     (2.0 * scalars.tension - scalars.pressure * scalars.vbar) / (2.0 * scalars.tension)
 }
 
-fn row(level: u32, case: &Case, motion: FluidMotion) -> Result<Row> {
-    let state = fluid_state_on(
-        loop_sphere(level)?,
-        parameters(motion),
-        case.aspect,
-        case.vbar,
-        Mode::Minimize,
-    )?;
+/// One level solved from the control net `start` (its points and rays).
+fn row(level: u32, start: TriMesh, vbar: f64, motion: FluidMotion) -> Result<Row> {
+    let state = fluid_state_on(start, parameters(motion), vbar, Mode::Minimize)?;
     let v = &state.vesicle;
     Ok(match &state.result {
         Ok(eq) => {
@@ -258,7 +253,7 @@ pub fn bias_free(levels: &[u32]) -> Result<Section> {
         for motion in [FluidMotion::Radial, FluidMotion::Stabilized] {
             let rows = levels
                 .iter()
-                .map(|&l| row(l, case, motion))
+                .map(|&l| row(l, loop_sphere(l)?.ellipsoid(case.aspect), case.vbar, motion))
                 .collect::<Result<Vec<_>>>()?;
             writeln!(md, "**{}, `fluid_motion = {motion}`, Loop-spaced nets** (reference Ē = {:.10}, γ̄ = {:.10}, P̄ = {:.10})\n", case.name, reference[0], reference[1], reference[2]).ok();
             let (orders, identity) = table(&mut md, &rows, reference);
@@ -279,6 +274,54 @@ pub fn bias_free(levels: &[u32]) -> Result<Section> {
     Ok(Section {
         name: "bias-free",
         passed,
+        markdown: md,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Radial fluid motion on nets fitted to the shape (module doc of
+/// [`vesicle::validation::axisymmetric::EqualAreaMap`]): each case's Loop-spaced sphere
+/// net of every level mapped onto its axisymmetric reference by the equal-area map,
+/// its points the start and its rays, solved as in [`bias_free`]; with the control
+/// net's quality at the equilibrium. Reported as measured (no verdict): it measures
+/// how much of the radial problem's error on the ellipsoid-started nets is the net.
+pub fn fitted_nets(levels: &[u32]) -> Result<Section> {
+    let t0 = Instant::now();
+    let mut md = String::new();
+    for case in &CASES {
+        let shape = match axisymmetric::solve(case.branch, case.vbar, REFERENCE_MODES) {
+            Ok(a) => a,
+            Err(e) => {
+                writeln!(md, "{}: no axisymmetric reference ({e}).\n", case.name).ok();
+                continue;
+            }
+        };
+        let reference = [shape.energy, shape.tension, shape.pressure];
+        let map = shape.equal_area_map();
+        let mut rows = Vec::new();
+        let mut quality = Vec::new();
+        for &level in levels {
+            let sphere = loop_sphere(level)?;
+            let net = sphere.with_vertices(sphere.vertices.iter().map(|p| map.point(p)).collect());
+            quality.push((level, MeshQuality::of(&net)));
+            rows.push(row(level, net, case.vbar, FluidMotion::Radial)?);
+        }
+        writeln!(md, "**{}, `fluid_motion = radial`, Loop-spaced nets fitted to the reference by the equal-area map** (reference Ē = {:.10}, γ̄ = {:.10}, P̄ = {:.10})\n", case.name, reference[0], reference[1], reference[2]).ok();
+        table(&mut md, &rows, reference);
+        let shown: Vec<String> = quality
+            .iter()
+            .map(|(l, q)| {
+                format!(
+                    "level {l}: smallest angle {:.1}°, longest/shortest edge {:.2}",
+                    q.min_angle_deg, q.edge_length_ratio
+                )
+            })
+            .collect();
+        writeln!(md, "Fitted nets as generated: {}.\n", shown.join("; ")).ok();
+    }
+    Ok(Section {
+        name: "fitted-nets",
+        passed: true,
         markdown: md,
         wall_s: t0.elapsed().as_secs_f64(),
     })

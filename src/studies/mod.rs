@@ -9,7 +9,7 @@ pub mod inflation;
 pub mod stiff;
 mod traces;
 
-pub use bias_free::bias_free;
+pub use bias_free::{bias_free, fitted_nets};
 pub use composite::composite_states;
 pub use convergence::convergence;
 pub use inflation::inflation_study;
@@ -298,24 +298,22 @@ struct FluidState {
 /// followed as stationary points and their stability reported, not imposed.
 fn fluid_state(level: u32, aspect: f64, vbar: f64) -> Result<FluidState> {
     fluid_state_on(
-        icosphere(level)?,
+        icosphere(level)?.ellipsoid(aspect),
         Parameters::default(),
-        aspect,
         vbar,
         Mode::Stationary,
     )
 }
 
-/// The fluid state at `vbar` on the unit-sphere net `sphere` stretched to the
-/// ellipsoid `aspect`, with `parameters`, solved in `mode`.
+/// The fluid state at `vbar` solved from the control net `start` (its points the
+/// start, its connectivity the vesicle's), with `parameters`, in `mode`.
 fn fluid_state_on(
-    sphere: vesicle::mesh::TriMesh,
+    start: vesicle::mesh::TriMesh,
     parameters: Parameters,
-    aspect: f64,
     vbar: f64,
     mode: Mode,
 ) -> Result<FluidState> {
-    let ell = sphere.ellipsoid(aspect);
+    let ell = start;
     let vesicle = Vesicle::new(&ell, parameters)?;
     let settings = NewtonSettings {
         mode,

@@ -1098,6 +1098,93 @@ impl AxisymmetricShape {
     }
 }
 
+/// Samples per half meridian of [`EqualAreaMap`]: the trapezoidal integrals of
+/// `r(t)` and of the cap area then err by about (1/K)² ≈ 2.5e-11.
+const MAP_SAMPLES: usize = 200_000;
+
+/// The equal-area map of the unit sphere onto an axisymmetric shape (its axis z,
+/// `R = 1`), for nets fitted to the shape: a direction at polar angle θ and azimuth
+/// φ goes to the point of the shape at azimuth φ whose cap from the lower pole has
+/// the fraction (1 + cos θ)/2 of the area, as the direction's cap has on the sphere.
+/// A net of the sphere whose elements have nearly equal areas keeps them nearly
+/// equal on the shape, wherever the shape narrows or stretches.
+pub struct EqualAreaMap {
+    /// (r, z, cap area fraction) of the lower half meridian at t = k/K, k = 0..=K.
+    samples: Vec<[f64; 3]>,
+}
+
+impl AxisymmetricShape {
+    /// The equal-area map onto this shape ([`EqualAreaMap`]).
+    pub fn equal_area_map(&self) -> EqualAreaMap {
+        let psi = |t: f64| -> f64 {
+            FRAC_PI_2 * t
+                + self
+                    .psi_modes
+                    .iter()
+                    .enumerate()
+                    .map(|(k, a)| a * ((k + 1) as f64 * PI * t).sin())
+                    .sum::<f64>()
+        };
+        let l = self.half_length;
+        let h = 1.0 / MAP_SAMPLES as f64;
+        // r and z from the lower pole (z to be shifted so that the equator is at 0),
+        // and the cap area 2πℓ ∫ r dt, by the trapezoidal rule.
+        let mut samples = Vec::with_capacity(MAP_SAMPLES + 1);
+        let (mut r, mut z, mut area) = (0.0, 0.0, 0.0);
+        let mut last = psi(0.0);
+        samples.push([0.0, 0.0, 0.0]);
+        for k in 1..=MAP_SAMPLES {
+            let p = psi(k as f64 * h);
+            let r_next = r + 0.5 * h * l * (last.cos() + p.cos());
+            z += 0.5 * h * l * (last.sin() + p.sin());
+            area += 0.5 * h * 2.0 * PI * l * (r + r_next);
+            r = r_next;
+            last = p;
+            samples.push([r, z, area]);
+        }
+        // Both halves: the fraction of the whole area, the equator at z = 0.
+        let (z_equator, total) = (z, 2.0 * area);
+        for s in &mut samples {
+            s[1] -= z_equator;
+            s[2] /= total;
+        }
+        EqualAreaMap { samples }
+    }
+}
+
+impl EqualAreaMap {
+    /// The point of the shape that the direction `d` (any length but zero) maps to.
+    pub fn point(&self, d: &nalgebra::Vector3<f64>) -> nalgebra::Vector3<f64> {
+        let u = d.normalize();
+        let fraction = 0.5 * (1.0 + u.z);
+        // The upper half is the mirror image of the lower one.
+        let (lower, sign) = if fraction <= 0.5 {
+            (fraction, 1.0)
+        } else {
+            (1.0 - fraction, -1.0)
+        };
+        let k = self
+            .samples
+            .partition_point(|s| s[2] < lower)
+            .clamp(1, self.samples.len() - 1);
+        let (a, b) = (self.samples[k - 1], self.samples[k]);
+        let w = if b[2] > a[2] {
+            (lower - a[2]) / (b[2] - a[2])
+        } else {
+            0.0
+        };
+        let r = a[0] + w * (b[0] - a[0]);
+        let z = a[1] + w * (b[1] - a[1]);
+        let rho = u.x.hypot(u.y);
+        let (c, s) = if rho > 0.0 {
+            (u.x / rho, u.y / rho)
+        } else {
+            (1.0, 0.0)
+        };
+        nalgebra::Vector3::new(r * c, r * s, sign * z)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
