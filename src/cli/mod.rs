@@ -329,7 +329,9 @@ pub struct ParameterInput {
     /// How the fluid's control points move: `stabilized` (freely, with the Newton
     /// solver's tangential penalty, which biases the state) or `radial` (along their
     /// rays from the origin: no penalty, the same state by any path; star-shaped
-    /// shapes only).
+    /// shapes only) or `ale` (along their normals, placed on the surface by a
+    /// mesh-quality spring net, both solved at once: no penalty, no rays for a
+    /// composite's rim to cross; `solve` only).
     #[arg(long, value_name = "M", value_parser = parse_choice::<FluidMotion>,
           default_value_t = Parameters::default().fluid_motion)]
     pub fluid_motion: FluidMotion,

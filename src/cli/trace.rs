@@ -201,7 +201,16 @@ pub fn run(args: &TraceArgs, matches: &ArgMatches) -> Result<Report, CommandErro
     }
     let from_run = resuming || matches!(start, Some(Start::Run { .. }));
     if !from_run {
-        solve.parameters.parameters(&inputs.layers)?;
+        let p = solve.parameters.parameters(&inputs.layers)?;
+        // Refused before any solve (the library refuses it too, in trace_vesicle).
+        if p.fluid_motion == vesicle::model::FluidMotion::Ale {
+            return Err(Error::Choice {
+                field: "fluid_motion",
+                value: "ale".into(),
+                allowed: "stabilized or radial in a trace (the ale Newton iteration is not a continuation corrector); vesicle solve takes ale",
+            }
+            .into());
+        }
     }
     let side = match args.direction.as_str() {
         "+" => Sign::Plus,

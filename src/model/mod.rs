@@ -46,7 +46,7 @@
 //! discretization error. Those tangential motions are near-zero modes of either sign
 //! of the discrete Hessian, and the discrete energy over all control-point positions
 //! is flat and not convex along them (validation/NEWTON.md): it has several
-//! stationary points, reached by different paths. Two discrete problems are offered:
+//! stationary points, reached by different paths. Three discrete problems are offered:
 //! - `stabilized`: all control points free, the tangential modes held by the
 //!   Newton solver's tangential penalty ([`crate::solve::stabilization`]), whose
 //!   force carries the fluid's tangential residual; the state is biased by it.
@@ -62,6 +62,13 @@
 //!   carries, a discretization error that vanishes as the net is refined
 //!   (validation/CONVERGENCE.md). Shapes must be star-shaped about the origin
 //!   (prolates, oblates, inflated composites; not stomatocytes).
+//! - `ale`: a fluid control point balances the force along its limit normal, and
+//!   where it sits on the surface is fixed by a mesh-quality spring net's tangential
+//!   balance, both solved at once by Newton ([`crate::solve::ale`]); solid control
+//!   points move freely. No stabilization is left and there are no rays to cross,
+//!   so the net follows a composite's solid wherever its rim moves; the force
+//!   across the surface is a discretization error, as for `radial`. Solved by
+//!   `vesicle solve` (not yet by traces).
 //!
 //! Units: lengths in units of the control mesh, `B_f = 1`. Reduced quantities are
 //! formed by [`Reduced`] with `R = sqrt(A/4π)`, `A = A_f0 + A_s0`.

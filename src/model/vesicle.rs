@@ -195,9 +195,15 @@ pub enum FluidMotion {
     /// position on the control mesh; solid control points move freely. A stationary
     /// point of the Lagrangian on that set of nets has no stabilization at all.
     Radial,
+    /// Arbitrary Lagrangian–Eulerian: each fluid control point balances the force
+    /// along its limit normal, and its position on the surface is fixed by the
+    /// tangential balance of a mesh-quality spring net, both solved at once by
+    /// Newton ([`crate::solve::ale`]); solid control points move freely. No
+    /// stabilization is left at the solution.
+    Ale,
 }
 
-named_choice!(FluidMotion, "fluid_motion", Stabilized => "stabilized", Radial => "radial");
+named_choice!(FluidMotion, "fluid_motion", Stabilized => "stabilized", Radial => "radial", Ale => "ale");
 
 /// Physical and numerical parameters of a vesicle, in the reduced groups.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

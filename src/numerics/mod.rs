@@ -3,6 +3,7 @@
 //! - [`random`]: a seeded random source for reproducible checks and start vectors;
 //! - [`ordering`]: fill-reducing orderings (nested dissection by METIS, AMD);
 //! - [`linear`]: sparse symmetric LDLᵀ factorization with inertia (faer);
+//! - [`general`]: sparse LU of a general square matrix (faer);
 //! - [`supernodal`]: its numeric supernodal factorization, parallel over subtrees;
 //! - [`lanczos`]: thick-restart Lanczos for the extreme eigenvalues of an operator
 //!   self-adjoint in a diagonal inner product;
@@ -13,6 +14,7 @@
 //!   its Jacobian.
 
 pub mod continuation;
+pub mod general;
 pub mod lanczos;
 pub mod linear;
 pub mod ordering;

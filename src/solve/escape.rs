@@ -94,7 +94,7 @@ impl NewtonSolver<'_> {
             escape: true,
             ..eq.last
         });
-        let after = self.anchored_levels(next, *targets, None, history, timings)?;
+        let after = self.restricted_levels(next, *targets, None, history, timings)?;
         let reduced = self.vesicle.reduced;
         let energy = |e: &Equilibrium| reduced.energy(e.energies.bending + e.energies.strain);
         if energy(&after) >= energy(eq) {

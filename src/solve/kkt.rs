@@ -340,6 +340,39 @@ impl<'a> KktSystem<'a> {
         Stabilization::new(self.vesicle, &self.fluid_vertex, x, theta, mean_diag)
     }
 
+    /// No penalty, the fluid's residual along the normals at `x` ([`Stabilization::along_normals`]).
+    pub fn along_normals(&self, x: &[Vector3<f64>]) -> Stabilization {
+        Stabilization::along_normals(self.vesicle, &self.fluid_vertex, x)
+    }
+
+    /// ∇²L (upper CSC values on the assembler's pattern) of the assembled state.
+    pub fn assembled_hessian(&self) -> &[f64] {
+        &self.ws.hessian
+    }
+
+    /// (∇A_f, ∇V) of the assembled state.
+    pub fn constraint_gradients(&self) -> (&[f64], &[f64]) {
+        let i = self.vesicle.index;
+        (
+            &self.ws.gradients[i.fluid_area],
+            &self.ws.gradients[i.volume],
+        )
+    }
+
+    /// The physical force r = ∇E + γ∇A_f − P∇V per vertex at the assembled `state`.
+    pub fn physical_force(&self, state: &State) -> Vec<Vector3<f64>> {
+        let (ga, gv) = self.constraint_gradients();
+        (0..state.x.len())
+            .map(|v| {
+                Vector3::from_fn(|c, _| {
+                    let k = 3 * v + c;
+                    energy_gradient(self.vesicle, &self.ws, k) + state.tension * ga[k]
+                        - state.pressure * gv[k]
+                })
+            })
+            .collect()
+    }
+
     /// The stabilization of a stored anchor.
     pub fn restored(&self, anchor: &super::Anchor) -> Stabilization {
         Stabilization::restored(self.vesicle, &self.fluid_vertex, anchor)

@@ -4,11 +4,14 @@
 //! - [`kkt`]: the KKT system of one state (LDLᵀ of the stabilized Hessian, Schur
 //!   complement of the two constraints, inertia);
 //! - [`newton`]: the globalized Newton driver on it, with stabilization levels;
+//! - [`ale`]: the fluid's normal and its net's tangential balance solved at once
+//!   (`fluid_motion = ale`);
 //! - [`escape`]: leaving saddles along negative curvature;
 //! - [`march`]: sequences of solves in v̄ (step rule, fallback policy, typed failures);
 //! - [`trace`]: the vesicle as a continuation problem in v̄, for
 //!   [`crate::numerics::continuation`].
 
+pub mod ale;
 pub mod escape;
 pub mod kkt;
 pub mod march;

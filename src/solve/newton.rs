@@ -113,10 +113,11 @@
 //! Measurements of these choices (iteration counts, failures of the alternatives)
 //! are in validation/NEWTON.md.
 
+use super::ale::AleSystem;
 use super::kkt::{Factored, KktSystem};
 pub use super::stabilization::Anchor;
 use super::stabilization::Stabilization;
-use crate::model::{Energies, State, Targets, Vesicle};
+use crate::model::{Energies, FluidMotion, State, Targets, Vesicle};
 use crate::numerics::linear::{FactorError, LinearSolverStats};
 use crate::stability::{Stability, StabilityError};
 use nalgebra::Vector3;
@@ -278,6 +279,8 @@ pub struct Equilibrium {
     /// The fluid moved along its rays only (module doc): the state solves the
     /// restricted problem, with no stabilization.
     pub radial: bool,
+    /// The state solves the `ale` system ([`super::ale`]): no stabilization.
+    pub ale: bool,
     pub timings: Timings,
 }
 
@@ -299,6 +302,9 @@ pub enum EquilibriumKind {
     /// motion, module doc): no stabilization; the force across the rays is not
     /// balanced, a discretization error.
     Radial,
+    /// Of the `ale` system ([`super::ale`]): the force along the normals balanced
+    /// and the fluid net at its tangential balance, no stabilization.
+    Ale,
 }
 
 impl Equilibrium {
@@ -308,7 +314,9 @@ impl Equilibrium {
 
     /// Which problem this state solves, for a solve run with `tolerance`.
     pub fn kind(&self, tolerance: f64) -> EquilibriumKind {
-        if self.radial {
+        if self.ale {
+            EquilibriumKind::Ale
+        } else if self.radial {
             EquilibriumKind::Radial
         } else if self.last.tangential_residual < tolerance {
             EquilibriumKind::Discrete
@@ -360,6 +368,8 @@ pub enum SolveError {
     NoDescent { n_neg: usize },
     #[error("the solve after a saddle escape ended at Ē = {after} (reduced), not below the saddle's {before}")]
     NoLowerEquilibrium { before: f64, after: f64 },
+    #[error("the ale Newton system failed at iteration {iteration}: {reason}")]
+    Ale { iteration: usize, reason: String },
 }
 
 /// A failed solve: the reason, where it happened, and the residual history up to it.
@@ -382,6 +392,8 @@ pub struct NewtonSolver<'a> {
     pub(super) last_history: Vec<Iteration>,
     /// The physical stability count of returned equilibria.
     pub(super) stability: Stability<'a>,
+    /// The Newton system of `fluid_motion = ale` ([`super::ale`]).
+    pub(super) ale: Option<AleSystem>,
 }
 
 impl<'a> NewtonSolver<'a> {
@@ -392,7 +404,14 @@ impl<'a> NewtonSolver<'a> {
     }
 
     pub fn new(vesicle: &'a Vesicle, settings: NewtonSettings) -> Result<Self, FactorError> {
+        let ale = match vesicle.parameters().fluid_motion {
+            FluidMotion::Ale => {
+                Some(AleSystem::new(vesicle).map_err(|e| FactorError::Symbolic(e.to_string()))?)
+            }
+            _ => None,
+        };
         Ok(NewtonSolver {
+            ale,
             vesicle,
             settings,
             kkt: KktSystem::new(vesicle)?,
@@ -514,7 +533,7 @@ impl<'a> NewtonSolver<'a> {
         history: &mut Vec<Iteration>,
         timings: &mut Timings,
     ) -> Result<Equilibrium, SolveError> {
-        let mut eq = self.anchored_levels(start, targets, anchor, history, timings)?;
+        let mut eq = self.restricted_levels(start, targets, anchor, history, timings)?;
         if self.settings.mode != Mode::Minimize || anchor.is_some() {
             return Ok(eq);
         }
@@ -534,6 +553,67 @@ impl<'a> NewtonSolver<'a> {
         }
         eq.physical_escapes = physical_escapes;
         Ok(eq)
+    }
+
+    /// [`Self::anchored_levels`]; for `fluid_motion = ale` its first level (unless
+    /// restarting) and then the `ale` Newton iteration from its state
+    /// ([`super::ale`]), whose result keeps no stabilization.
+    pub(super) fn restricted_levels(
+        &mut self,
+        start: State,
+        targets: Targets,
+        anchor: Option<&Anchor>,
+        history: &mut Vec<Iteration>,
+        timings: &mut Timings,
+    ) -> Result<Equilibrium, SolveError> {
+        if self.ale.is_none() {
+            return self.anchored_levels(start, targets, anchor, history, timings);
+        }
+        let (first, levels) = match anchor {
+            Some(_) => (start, 0),
+            None => {
+                let eq = self.anchored_levels(start, targets, None, history, timings)?;
+                (eq.state, eq.anchor_levels)
+            }
+        };
+        let settings = self.settings;
+        let Some(ale) = self.ale.as_mut() else {
+            unreachable!("checked above")
+        };
+        let (state, last) = ale.solve(
+            self.vesicle,
+            &mut self.kkt,
+            first,
+            &targets,
+            settings.tolerance,
+            settings.max_iterations,
+            settings.max_step,
+            history,
+            timings,
+        )?;
+        let anchor = Anchor {
+            x: state.x.clone(),
+            theta: 0.0,
+            mean_diagonal: self.kkt.mean_diagonal(),
+        };
+        Ok(Equilibrium {
+            energies: self.kkt.energies(),
+            stabilization_energy: 0.0,
+            anchor,
+            state,
+            history: Vec::new(),
+            last,
+            n_neg: 0,
+            stabilized_n_neg: 0,
+            anchor_levels: levels,
+            escapes: 0,
+            physical_escapes: 0,
+            escape_failure: None,
+            smaller_theta_failure: None,
+            radial: false,
+            ale: true,
+            timings: Timings::default(),
+        })
     }
 
     /// The anchored solves with θ decreasing by 10 per level (module doc), the first
@@ -591,6 +671,7 @@ impl<'a> NewtonSolver<'a> {
                     eq.escapes = escapes;
                     let at_min = theta <= self.settings.min_tangential_stiffness * (1.0 + 1e-12);
                     let done = radial
+                        || self.ale.is_some()
                         || eq.last.tangential_residual < self.settings.tolerance
                         || theta == 0.0
                         || (at_min && !release);
@@ -974,6 +1055,7 @@ impl<'a> NewtonSolver<'a> {
             escape_failure: None,
             smaller_theta_failure: None,
             radial: self.kkt.is_radial(),
+            ale: false,
             timings: Timings::default(),
         }
     }
@@ -1024,6 +1106,7 @@ impl<'a> NewtonSolver<'a> {
             escape_failure: None,
             smaller_theta_failure: None,
             radial: self.kkt.is_radial(),
+            ale: false,
             timings: Timings::default(),
         })
     }

@@ -124,6 +124,17 @@ impl Stabilization {
         }
     }
 
+    /// No penalty, and the fluid's residual measured along the limit normals at `x`:
+    /// the residual of `fluid_motion = ale` ([`super::ale`]), whose fluid vertices
+    /// balance the normal force only.
+    pub fn along_normals(vesicle: &Vesicle, fluid_vertex: &[bool], x: &[Vector3<f64>]) -> Self {
+        let mut s = Self::new(vesicle, fluid_vertex, x, 1.0, 1.0);
+        s.weight.iter_mut().for_each(|w| *w = 0.0);
+        s.theta = 0.0;
+        s.rays = Some(s.normals.clone());
+        s
+    }
+
     /// The stabilization a stored [`Anchor`] describes.
     pub fn restored(vesicle: &Vesicle, fluid_vertex: &[bool], anchor: &Anchor) -> Self {
         Self::new(

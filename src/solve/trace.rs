@@ -101,7 +101,7 @@ use super::stabilization::{Anchor, Stabilization};
 use crate::assembly::Assembly;
 use crate::energy::Order;
 use crate::model::Vesicle;
-use crate::model::{lumped_areas, ModelError, Parameter, State, Targets};
+use crate::model::{lumped_areas, FluidMotion, ModelError, Parameter, State, Targets};
 use crate::numerics::continuation::{
     AcceptedState, Continuation, ContinuationError, ContinuationProblem, Flow, InertiaInfo,
     ProblemChange, ProblemError, Progress, Scaling, Settings, Sign, SpecialPoint, Spectrum,
@@ -611,6 +611,13 @@ pub fn trace_vesicle<'c>(
     on_state: impl FnMut(&TracedState<'_>) -> Result<()> + 'c,
     mut progress: impl FnMut(&Progress) -> Flow,
 ) -> std::result::Result<Trace, ContinuationError> {
+    if solver.vesicle().parameters().fluid_motion == FluidMotion::Ale {
+        return Err(ContinuationError::Setting {
+            field: "fluid_motion",
+            value: "ale".into(),
+            allowed: "stabilized or radial in a trace (the ale Newton iteration of vesicle::solve::ale is not a continuation corrector); vesicle solve takes ale",
+        });
+    }
     let step_info: StepInfo = Rc::new(Cell::new((0.0, 0)));
     let start_anchor = match &departure {
         Departure::State { start, .. } => &start.anchor,

@@ -1,0 +1,203 @@
+//! Arbitrary Lagrangian–Eulerian fluid motion (`fluid_motion = ale`, module doc of
+//! `vesicle::solve::ale`), on the problem-fitted composite net with 24 rim vertices
+//! (301 control points; Φ = 0.15, t̄ = 1e-2, v̄ = 0.95): the Jacobian against central
+//! differences of the residual, quadratic convergence, no stabilization left, an
+//! exact restart, and the refusal of a trace.
+
+mod common;
+
+use common::cli::{arg, scratch, vesicle};
+use nalgebra::Vector3;
+use vesicle::mesh::composite::{composite_net, CompositeNetSpec};
+use vesicle::mesh::write_mesh;
+use vesicle::model::{FluidMotion, Parameters, State, Targets, Vesicle};
+use vesicle::solve::ale::AleSystem;
+use vesicle::solve::newton::{EquilibriumKind, NewtonSettings, NewtonSolver};
+use vesicle::solve::{KktSystem, Timings};
+
+fn composite() -> Vesicle {
+    let net = composite_net(&CompositeNetSpec::new(0.15, 24))
+        .unwrap()
+        .mesh;
+    let p = Parameters {
+        solid_fraction: Some(0.15),
+        tbar: 1e-2,
+        fluid_motion: FluidMotion::Ale,
+        ..Parameters::default()
+    };
+    Vesicle::new(&net, p).unwrap()
+}
+
+/// The first equilibrium the minimizer reaches (no escape: the ale re-solve from an
+/// escaped state is not yet reliable, module doc).
+fn settings() -> NewtonSettings {
+    NewtonSettings {
+        max_physical_escapes: 0,
+        ..NewtonSettings::default()
+    }
+}
+
+#[test]
+fn an_ale_composite_converges_quadratically_with_no_stabilization_and_restarts_exactly() {
+    let v = composite();
+    let mut solver = NewtonSolver::new(&v, settings()).unwrap();
+    let targets = Targets::at(&v, 0.95);
+    let start = solver.start_at(&v.mesh.vertices);
+    let eq = solver.solve(start, targets).unwrap();
+    assert_eq!(eq.kind(1e-10), EquilibriumKind::Ale);
+    assert_eq!(eq.stabilization_energy, 0.0);
+    assert!(eq.last.residual < 1e-10, "{:?}", eq.last);
+    // The normal balance holds to round-off; what is left across the surface is the
+    // fluid's discretization error (3.3e-2 on this coarse net).
+    assert!(eq.last.normal_residual < 1e-12, "{:?}", eq.last);
+    assert!(eq.last.tangential_residual > 1e-3);
+    // Quadratic convergence: the last steps square the residual (measured: 3.8e-4,
+    // 6.5e-6, 6.8e-10, 6.8e-14).
+    let h: Vec<f64> = eq.history.iter().map(|i| i.residual).collect();
+    let tail = &h[h.len() - 4..];
+    for w in tail.windows(2).skip(1) {
+        assert!(
+            w[1] < 1e3 * w[0] * w[0] || w[1] < 1e-12,
+            "not quadratic: {tail:?}"
+        );
+    }
+    // A restart from the stored state takes no step and keeps every bit.
+    let again = solver
+        .restart(eq.state.clone(), &eq.anchor, targets)
+        .unwrap();
+    assert_eq!(again.iterations(), 0);
+    assert_eq!(again.state.x, eq.state.x);
+    assert_eq!(
+        again.energies.bending.to_bits(),
+        eq.energies.bending.to_bits()
+    );
+}
+
+/// J·d against the central difference of the residual F along a random d, at the
+/// converged state (where the basis' own derivative, which the Jacobian leaves out,
+/// multiplies a vanishing residual) and at a perturbed one for the physical rows.
+#[test]
+fn the_ale_jacobian_matches_central_differences() {
+    let v = composite();
+    let mut solver = NewtonSolver::new(&v, settings()).unwrap();
+    let targets = Targets::at(&v, 0.95);
+    let start = solver.start_at(&v.mesh.vertices);
+    let eq = solver.solve(start, targets).unwrap();
+    let fluid = v.fluid_vertices();
+    let mut kkt = KktSystem::new(&v).unwrap();
+    let mut ale = AleSystem::new(&v).unwrap();
+    // The net's rigid forces μ at the equilibrium (the solve from it only finds μ).
+    let (again, _) = ale
+        .solve(
+            &v,
+            &mut kkt,
+            eq.state.clone(),
+            &targets,
+            1e-10,
+            20,
+            0.05,
+            &mut Vec::new(),
+            &mut Timings::default(),
+        )
+        .unwrap();
+    let mu = ale.rigid_forces();
+    let moved = again
+        .x
+        .iter()
+        .zip(&eq.state.x)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(moved < 1e-9, "the equilibrium moved by {moved:e}");
+    for (label, shift) in [("converged", 0.0), ("perturbed", 1e-3)] {
+        let x: Vec<Vector3<f64>> = eq
+            .state
+            .x
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                p + shift
+                    * Vector3::new(
+                        (i % 7) as f64 - 3.0,
+                        (i % 5) as f64 - 2.0,
+                        (i % 3) as f64 - 1.0,
+                    )
+            })
+            .collect();
+        let state = State {
+            x: x.clone(),
+            ..again.clone()
+        };
+        kkt.assemble(&state, &mut Timings::default());
+        ale.fill(&v, &kkt, &state, &mu);
+        let n = 3 * x.len();
+        let d: Vec<f64> = (0..n)
+            .map(|k| ((k * 2_654_435_761) % 1000) as f64 / 1000.0 - 0.5)
+            .collect();
+        let jd = ale.jacobian_times(&d);
+        let eps = 1e-6;
+        let mut at = |s: f64| {
+            let xs = x
+                .iter()
+                .enumerate()
+                .map(|(i, p)| p + s * eps * Vector3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2]))
+                .collect();
+            let st = State {
+                x: xs,
+                ..state.clone()
+            };
+            kkt.assemble(&st, &mut Timings::default());
+            ale.fill(&v, &kkt, &st, &mu).0
+        };
+        let (fp, fm) = (at(1.0), at(-1.0));
+        let (mut physical, mut mesh) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
+        for k in 0..n {
+            let fd = (fp[k] - fm[k]) / (2.0 * eps);
+            let row = if fluid[k / 3] && k % 3 != 0 {
+                &mut mesh
+            } else {
+                &mut physical
+            };
+            row.0 = row.0.max((fd - jd[k]).abs());
+            row.1 = row.1.max(fd.abs());
+        }
+        assert!(
+            physical.0 < 1e-6 * physical.1,
+            "{label}: physical rows {physical:?}"
+        );
+        if shift == 0.0 {
+            assert!(mesh.0 < 1e-6 * mesh.1, "{label}: net rows {mesh:?}");
+        }
+    }
+}
+
+#[test]
+fn a_trace_refuses_ale_motion_by_name() {
+    let mesh = scratch("ale-net.ply");
+    write_mesh(
+        &composite_net(&CompositeNetSpec::new(0.15, 24))
+            .unwrap()
+            .mesh,
+        &mesh,
+    )
+    .unwrap();
+    let out = vesicle(&[
+        "trace",
+        "--mesh",
+        arg(&mesh),
+        "--solid-fraction",
+        "0.15",
+        "--fluid-motion",
+        "ale",
+        "--vbar",
+        "0.95",
+        "--vbar-end",
+        "0.9",
+        "-o",
+        arg(&scratch("ale-trace.h5")),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains("fluid_motion") && err.contains("ale"), "{err}");
+    let _ = std::fs::remove_file(&mesh);
+}
