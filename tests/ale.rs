@@ -51,10 +51,16 @@ fn an_ale_composite_converges_quadratically_with_no_stabilization_and_restarts_e
     // fluid's discretization error (3.3e-2 on this coarse net).
     assert!(eq.last.normal_residual < 1e-12, "{:?}", eq.last);
     assert!(eq.last.tangential_residual > 1e-3);
-    // Quadratic convergence: the last steps square the residual (measured: 3.8e-4,
-    // 6.5e-6, 6.8e-10, 6.8e-14).
+    // Quadratic convergence: the last steps square the residual (measured: 4.1e-4,
+    // 7.6e-6, 9.2e-10, 7.0e-14).
     let h: Vec<f64> = eq.history.iter().map(|i| i.residual).collect();
     let tail = &h[h.len() - 4..];
+    eprintln!(
+        "last residuals {tail:?}, r_k+1/r_k² {:?}",
+        tail.windows(2)
+            .map(|w| w[1] / (w[0] * w[0]))
+            .collect::<Vec<_>>()
+    );
     for w in tail.windows(2).skip(1) {
         assert!(
             w[1] < 1e3 * w[0] * w[0] || w[1] < 1e-12,
@@ -160,12 +166,20 @@ fn the_ale_jacobian_matches_central_differences() {
             row.0 = row.0.max((fd - jd[k]).abs());
             row.1 = row.1.max(fd.abs());
         }
+        eprintln!(
+            "{label}: physical {:.1e}, net {:.1e}",
+            physical.0 / physical.1,
+            mesh.0 / mesh.1
+        );
         assert!(
-            physical.0 < 1e-6 * physical.1,
+            // Measured 8.0e-11 and 8.9e-11 (central differences, ε = 1e-6).
+            physical.0 < 1e-9 * physical.1,
             "{label}: physical rows {physical:?}"
         );
         if shift == 0.0 {
-            assert!(mesh.0 < 1e-6 * mesh.1, "{label}: net rows {mesh:?}");
+            // Measured 1.0e-10; at the perturbed state 1.4e-3, the basis' own
+            // derivative times the net's residual there.
+            assert!(mesh.0 < 1e-9 * mesh.1, "{label}: net rows {mesh:?}");
         }
     }
 }
