@@ -224,11 +224,6 @@ fn tangent_basis(n: &Vector3<f64>) -> [Vector3<f64>; 2] {
     [t1, n.cross(&t1)]
 }
 
-/// The cross-product matrix `[a]×` (`[a]× b = a × b`).
-fn cross_matrix(a: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
-}
-
 impl AleSystem {
     pub fn new(vesicle: &Vesicle) -> Result<Self, SolveError> {
         let pattern = vesicle.assembler.pattern();
@@ -318,7 +313,7 @@ impl AleSystem {
             let p = Matrix3::identity() - normals[v] * normals[v].transpose();
             // G μ = μ_t + μ_r × x in the interleaved order of `rigid_field`.
             let mut g = nalgebra::Matrix3x6::<f64>::zeros();
-            let rot = -cross_matrix(&x[v]);
+            let rot = -x[v].cross_matrix();
             for k in 0..3 {
                 g[(k, 2 * k)] = 1.0;
                 for r in 0..3 {
@@ -384,7 +379,7 @@ impl AleSystem {
         let len = cross.norm();
         let n = cross / len;
         let project = (Matrix3::identity() - n * n.transpose()) / len;
-        let (m1, m2) = (cross_matrix(&t1), cross_matrix(&t2));
+        let (m1, m2) = (t1.cross_matrix(), t2.cross_matrix());
         ring.iter()
             .zip(&weights)
             .map(|(&u, &(c, s))| (u as usize, project * (s * m1 - c * m2)))
@@ -478,7 +473,7 @@ impl AleSystem {
                     sigma * t[0].transpose(),
                     sigma * t[1].transpose(),
                 ]);
-                terms.push((i, tt * (diag_q[i] + cross_matrix(&omega))));
+                terms.push((i, tt * (diag_q[i] + omega.cross_matrix())));
                 for &(other, s) in &self.spring_ends[i] {
                     terms.push((other, -(tt * blocks[s])));
                 }
