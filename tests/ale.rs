@@ -215,3 +215,83 @@ fn a_trace_refuses_ale_motion_by_name() {
     assert!(err.contains("fluid_motion") && err.contains("ale"), "{err}");
     let _ = std::fs::remove_file(&mesh);
 }
+
+/// On the level-3 icosphere (Φ = 0.15, t̄ = 1e-2, v̄ = 0.95) the minimizer's stable
+/// roll is polished into an ale root, and a start whose fluid points were slid along
+/// the surface ends at the same root: the solid pins the net's conformal freedom
+/// (module doc of `vesicle::solve::ale`, "Only with a solid").
+#[test]
+fn the_level3_roll_is_one_ale_root_from_two_starts() {
+    let p = Parameters {
+        solid_fraction: Some(0.15),
+        tbar: 1e-2,
+        fluid_motion: FluidMotion::Ale,
+        ..Parameters::default()
+    };
+    let v = Vesicle::new(&common::icosphere(3), p).unwrap();
+    let targets = Targets::at(&v, 0.95);
+    let solve = |x: &[Vector3<f64>]| {
+        let mut solver = NewtonSolver::new(&v, NewtonSettings::default()).unwrap();
+        let start = solver.start_at(x);
+        solver.solve(start, targets).unwrap()
+    };
+    let eq = solve(&v.mesh.vertices);
+    assert_eq!(eq.kind(1e-10), EquilibriumKind::Ale);
+    assert_eq!(eq.stabilization_energy, 0.0);
+    assert!(eq.last.residual < 1e-10, "{:?}", eq.last);
+    // The stabilized levels stop at the axisymmetric saddle (Ē ≈ 1.122, n_neg 2);
+    // the polish starts from the stable roll that the escape reaches.
+    assert!(eq.physical_escapes >= 1 && eq.n_neg == 0, "{eq:?}");
+    let energy = |e: &vesicle::solve::newton::Equilibrium| {
+        v.reduced.energy(e.energies.bending + e.energies.strain)
+    };
+    assert!(energy(&eq) < 1.118, "Ē = {}", energy(&eq));
+    // The second start: the root's fluid points twisted about the axis by 0.2 z rad
+    // and pushed out by 2 %, the solid's left where they are.
+    let fluid = v.fluid_vertices();
+    let moved: Vec<Vector3<f64>> = eq
+        .state
+        .x
+        .iter()
+        .zip(&fluid)
+        .map(|(p, &f)| {
+            if !f {
+                return *p;
+            }
+            let (s, c) = (0.2 * p.z).sin_cos();
+            1.02 * Vector3::new(c * p.x - s * p.y, s * p.x + c * p.y, p.z)
+        })
+        .collect();
+    let again = solve(&moved);
+    assert_eq!(again.kind(1e-10), EquilibriumKind::Ale);
+    let (e1, e2) = (energy(&eq), energy(&again));
+    eprintln!(
+        "Ē {e1} and {e2}: {:.1e}; γ {:.1e}, P {:.1e} apart",
+        (e1 - e2).abs() / e1,
+        (eq.state.tension - again.state.tension).abs(),
+        (eq.state.pressure - again.state.pressure).abs()
+    );
+    assert!((e1 - e2).abs() < 1e-9 * e1, "Ē {e1} against {e2}");
+    assert!((eq.state.pressure - again.state.pressure).abs() < 1e-8 * eq.state.pressure.abs());
+}
+
+#[test]
+fn a_fluid_vesicle_refuses_ale_motion_by_name() {
+    let out = vesicle(&[
+        "solve",
+        "--mesh",
+        "meshes/icosphere-3.off",
+        "--init",
+        "prolate",
+        "--vbar",
+        "0.8",
+        "--fluid-motion",
+        "ale",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("fluid_motion") && err.contains("radial"),
+        "{err}"
+    );
+}

@@ -331,8 +331,9 @@ pub struct ParameterInput {
     /// solver's tangential penalty, which biases the state) or `radial` (along their
     /// rays from the origin: no penalty, the same state by any path; star-shaped
     /// shapes only) or `ale` (along their normals, placed on the surface by a
-    /// mesh-quality spring net, both solved at once: no penalty, no rays for a
-    /// composite's rim to cross; `solve` only).
+    /// harmonic spring net, both solved at once: no penalty, no rays for a
+    /// composite's rim to cross, energies of first order in h; composites and
+    /// `solve` only).
     #[arg(long, value_name = "M", value_parser = parse_choice::<FluidMotion>,
           default_value_t = Parameters::default().fluid_motion)]
     pub fluid_motion: FluidMotion,

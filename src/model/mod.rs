@@ -106,12 +106,14 @@
 //!   (validation/CONVERGENCE.md). Shapes must be star-shaped about the origin
 //!   (prolates, oblates, inflated composites; not stomatocytes).
 //! - `ale`: a fluid control point balances the force along its limit normal, and
-//!   where it sits on the surface is fixed by a mesh-quality spring net's tangential
-//!   balance, both solved at once by Newton ([`crate::solve::ale`]); solid control
-//!   points move freely. No stabilization is left and there are no rays to cross,
-//!   so the net follows a composite's solid wherever its rim moves; the force
-//!   across the surface is a discretization error, as for `radial`. Solved by
-//!   `vesicle solve` (not yet by traces).
+//!   where it sits on the surface is fixed by the tangential balance of a harmonic
+//!   spring net with the input net's cotangent weights, both solved at once by
+//!   Newton ([`crate::solve::ale`]); solid control points move freely. No
+//!   stabilization is left and there are no rays to cross, so the net follows a
+//!   composite's solid wherever its rim moves; the force across the surface is not
+//!   balanced, and since the root is not a stationary point of the discrete energy
+//!   its energies converge at first order only. Composites only (the solid pins the
+//!   net's conformal freedom); solved by `vesicle solve` (not yet by traces).
 //!
 //! Units: lengths in units of the control mesh, `B_f = 1`. Reduced quantities are
 //! formed by [`Reduced`] with `R = sqrt(A/4π)`, `A = A_f0 + A_s0`.

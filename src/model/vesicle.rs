@@ -201,9 +201,9 @@ pub enum FluidMotion {
     Radial,
     /// Arbitrary Lagrangian–Eulerian: each fluid control point balances the force
     /// along its limit normal, and its position on the surface is fixed by the
-    /// tangential balance of a mesh-quality spring net, both solved at once by
-    /// Newton ([`crate::solve::ale`]); solid control points move freely. No
-    /// stabilization is left at the solution.
+    /// tangential balance of a harmonic spring net, both solved at once by Newton
+    /// ([`crate::solve::ale`]); solid control points move freely. No stabilization
+    /// is left at the solution. Composites only.
     Ale,
 }
 
@@ -382,6 +382,16 @@ impl Vesicle {
     ) -> Result<Self> {
         if parameters.fluid_motion == FluidMotion::Radial {
             check_rays(&mesh.vertices)?;
+        }
+        if parameters.fluid_motion == FluidMotion::Ale && solid.is_none() {
+            // The net's harmonic springs fix the fluid's points only up to the
+            // sphere's conformal maps, which the solid's points pin
+            // (crate::solve::ale, module doc).
+            return Err(ModelError::Choice {
+                field: "fluid_motion",
+                value: "ale".into(),
+                allowed: "stabilized or radial for a vesicle with no solid (ale needs a solid domain: give --solid-fraction or a composite net)",
+            });
         }
         let rule = TriangleRule::dunavant(parameters.quadrature_degree)?;
         let surface = LoopSurface::new(&mesh, rule.clone())?;

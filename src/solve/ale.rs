@@ -7,21 +7,63 @@
 //! components of the force of a mesh-quality spring net,
 //!
 //! ```text
-//! F_i = ( n_i · r_i,  σ T_iᵀ ∇_i Q ),   Q(X) = ½ Σ_e (ℓ_e/ℓ⁰_e − 1)²,
+//! F_i = ( n_i · r_i,  σ T_iᵀ ∇_i Q ),   Q(X) = ½ Σ_e w_e |x_a − x_b|²,
 //! ```
 //!
-//! r = ∇E + γ∇A_f − P∇V the physical force, one spring per edge of the control mesh
-//! with a fluid end, ℓ⁰_e its length on the input net (so the net keeps the input's
-//! grading), T_i an orthonormal basis of the plane normal to n_i, σ a constant row
-//! scale (module doc below). A solid control point keeps its three force equations
-//! F_i = r_i; the constraints are A_f = A_f0 and V = V0. Q enters no energy: it only
-//! decides where the fluid's control points sit on the surface, so the fluid's
-//! tangential force (a discretization error) is not balanced and nothing is added to
-//! the physics. The solution does not depend on the path that reached it (it is a
-//! root of one system), a restart takes no step, and no stabilization is left in
-//! it. Unlike radial motion there is no ray to cross: the net follows the solid's
-//! rim wherever it moves. The scale identity 2γA_f = 3PV is not exact here (the
-//! scaling x → λx is not in the normal directions).
+//! r = ∇E + γ∇A_f − P∇V the physical force, one spring per edge e = (a, b) of the
+//! control mesh with a fluid end, T_i an orthonormal basis of the plane normal to n_i,
+//! σ a constant row scale (module doc below). The weight w_e = ½ (cot α_e + cot β_e)
+//! comes from the angles opposite the edge on the input net (at least
+//! `MIN_COTANGENT_WEIGHT`), over ℓ̄², ℓ̄ the input's mean edge length: Q is the
+//! Dirichlet energy of the piecewise-linear map from the input net to the control
+//! net, so its tangential balance asks the net to be a discrete harmonic, nearly
+//! conformal, image of the input, which keeps the input's grading and shapes of
+//! triangles up to a smooth change of scale. The springs have no rest length, so no
+//! spring is ever compressed and Q is convex (H^Q = w_e I per spring): springs with a
+//! rest length (Q = ½ Σ (ℓ/ℓ⁰ − 1)², the first version) lose their transverse
+//! stiffness under compression, and a composite's fluid net next to a flattened
+//! solid is compressed by up to 47 % (48-rim net, t̄ = 1e-2), where their Newton
+//! iteration stalled.
+//!
+//! A solid control point keeps its three force equations F_i = r_i; the constraints
+//! are A_f = A_f0 and V = V0. Q enters no energy: it only decides where the fluid's
+//! control points sit on the surface, so the fluid's tangential force (a
+//! discretization error) is not balanced and nothing is added to the physics. The
+//! solution does not depend on the path that reached it (it is a root of one
+//! system), a restart takes no step, and no stabilization is left in it. Unlike
+//! radial motion there is no ray to cross: the net follows the solid's rim wherever
+//! it moves. The scale identity 2γA_f = 3PV is not exact here (the scaling x → λx is
+//! not in the normal directions).
+//!
+//! # Only with a solid
+//!
+//! Harmonic maps between genus-0 surfaces are conformal, and the sphere's conformal
+//! maps are a six-parameter group: the rigid rotations, which μ below handles, and
+//! three "boosts" that slide the net towards a point. Q cannot see the boosts (they
+//! are broken only by the discretization), so on a pure fluid vesicle the root is
+//! not isolated and different starts end at different energies. A solid's points,
+//! whose equations are the physical ones, pin the boosts: the level-3 composite of
+//! tests/ale.rs ends at the same Ē to 1.2e-11 from two starts. So `ale` requires a
+//! solid
+//! ([`crate::model::Vesicle`] refuses it for a pure fluid, whose unbiased
+//! parametrization is `radial`).
+//!
+//! # Accuracy: first order
+//!
+//! The root is not a stationary point of the discrete energy on any set of nets: the
+//! normal balance n_i · r_i = 0 leaves out the tangential force's work along the
+//! net's own response to a normal motion. So the energy error is of the order of the
+//! tangential force, not of its square. Measured on the composite Φ = 0.15,
+//! t̄ = 1e-2, v̄ = 0.95 (the stable roll) on the level-3 icosphere and its two Loop
+//! refinements (`vesicle solve --mesh meshes/icosphere-3.off --solid-fraction 0.15
+//! --tbar 1e-2 --vbar 0.95 --fluid-motion ale -o a3.h5`, then `vesicle solve --init
+//! a3.h5 --refine 1 --vbar 0.95 --fluid-motion ale -o a4.h5`, and the same from
+//! a4.h5): Ē = 1.1140621, 1.1107999, 1.1090927, differences 3.3e-3 and 1.7e-3,
+//! observed order 0.93. The stabilized solves of the same nets
+//! (validation/CONVERGENCE.md) change by 2.5e-3 and 1.0e-4 (order 4.6). A variational
+//! restriction (a stationary point of E on the nets the spring balance allows, with
+//! the balance as a constraint) would restore the second order; it needs the second
+//! derivatives of the limit normals and is not built.
 //!
 //! # Six rigid forces on the net
 //!
@@ -54,7 +96,7 @@
 //!           σ (T_iᵀ (H^Q_iw + δ_iw [μ_r]×) − (n_i · q_i) T_iᵀ ∂n_i/∂x_w),
 //! ```
 //!
-//! q_i = ∇_i Q + μ_t + μ_r × x_i, K = ∇²L, H^Q = ∇²Q (exact, per spring),
+//! q_i = ∇_i Q + μ_t + μ_r × x_i, K = ∇²L, H^Q = ∇²Q (constant, per spring),
 //! ∂n_i/∂x_w of the limit normal n = (t₁ × t₂)/|t₁ × t₂| with
 //! t₁ = Σ_k cos(2πk/m) x_k, t₂ = Σ_k sin(2πk/m) x_k over the one-ring (nonzero for
 //! ring vertices only). T_i is rebuilt from n_i at every iterate: the residual's
@@ -68,13 +110,14 @@
 //! Globalization: backtracking from the full step (capped at `max_step` of R) on the
 //! merit `ρ² + μ̃²`, ρ the relative physical residual (as the Newton solver measures
 //! it, with the fluid's residual along the normals) and μ̃ the net's imbalance
-//! `h̄ max_i |T_iᵀ q_i|` (strain units). Converged when both are below the tolerance.
-//! The start is the solver's first stabilized level, whose penalty holds the net
-//! near its input while the shape is found; from it the Newton iteration here takes
-//! the net to its balance and removes the penalty's bias. This globalization is not
-//! yet enough: from a start far from the net's balance (the radial roll, the 48-rim
-//! composite net) the line search stalls.
-
+//! `ℓ̄ max_i |T_iᵀ q_i|` (strain units). Converged when both are below the tolerance.
+//! The start is a stabilized equilibrium: in the minimizing mode the stable one that
+//! the stabilized levels and their physical escapes reach
+//! ([`super::newton::NewtonSolver`]), so the iteration here only takes the net to its
+//! balance and removes the penalty's bias. This is not yet enough on the round-rim
+//! composite nets: there the stable roll's line search stalls at ρ ≈ 3e-3 with
+//! Newton steps of 10-10⁴ R, i.e. a nearly singular Jacobian (likely the roll's
+//! azimuth, which a round rim leaves nearly free).
 use super::kkt::KktSystem;
 use super::newton::{Iteration, SolveError, Timings};
 use crate::model::{limit_normals, State, Targets, Vesicle};
@@ -84,34 +127,60 @@ use nalgebra::{Matrix3, Vector3};
 /// The spring net Q of the module doc.
 #[derive(Clone, Debug)]
 pub struct SpringNet {
-    /// (i, j, 1/ℓ⁰) of every edge with a fluid end.
+    /// (i, j, w_ij/ℓ̄²) of every edge with a fluid end.
     springs: Vec<(usize, usize, f64)>,
-    /// Mean ℓ⁰: the unit of the imbalance.
+    /// ℓ̄, the mean edge length of the input net: the unit of the imbalance.
     spacing: f64,
     /// Fluid vertices (those whose tangential balance is an equation).
     fluid: Vec<bool>,
 }
 
+/// The smallest cotangent weight kept (module doc): an input edge whose opposite
+/// angles sum to more than π (a net that is not Delaunay there) would otherwise
+/// pull its ends apart and make Q indefinite.
+const MIN_COTANGENT_WEIGHT: f64 = 0.05;
+
 impl SpringNet {
-    /// The springs of the vesicle's control mesh with a fluid end, at rest on its
-    /// points.
+    /// The springs of the vesicle's control mesh with a fluid end, weighted by the
+    /// cotangents of the input net.
     pub fn new(vesicle: &Vesicle) -> Self {
         let fluid = vesicle.fluid_vertices();
         let x0 = &vesicle.mesh.vertices;
-        let springs: Vec<(usize, usize, f64)> = vesicle
+        let mut cotangents = std::collections::HashMap::<(u32, u32), f64>::new();
+        for f in &vesicle.mesh.faces {
+            for k in 0..3 {
+                let (o, a, b) = (f[k], f[(k + 1) % 3], f[(k + 2) % 3]);
+                let u = x0[a as usize] - x0[o as usize];
+                let v = x0[b as usize] - x0[o as usize];
+                *cotangents.entry((a.min(b), a.max(b))).or_default() +=
+                    0.5 * u.dot(&v) / u.cross(&v).norm();
+            }
+        }
+        let edges: Vec<(usize, usize)> = vesicle
             .mesh
             .topology()
             .edges()
             .into_iter()
             .map(|(a, b)| (a as usize, b as usize))
             .filter(|&(a, b)| fluid[a] || fluid[b])
-            .map(|(a, b)| (a, b, 1.0 / (x0[a] - x0[b]).norm()))
             .collect();
-        let spacing = if springs.is_empty() {
+        let spacing = if edges.is_empty() {
             1.0
         } else {
-            springs.iter().map(|s| 1.0 / s.2).sum::<f64>() / springs.len() as f64
+            edges
+                .iter()
+                .map(|&(a, b)| (x0[a] - x0[b]).norm())
+                .sum::<f64>()
+                / edges.len() as f64
         };
+        let springs = edges
+            .into_iter()
+            .map(|(a, b)| {
+                let key = ((a.min(b)) as u32, (a.max(b)) as u32);
+                let w = cotangents.get(&key).copied().unwrap_or(0.0);
+                (a, b, w.max(MIN_COTANGENT_WEIGHT) / (spacing * spacing))
+            })
+            .collect();
         SpringNet {
             springs,
             spacing,
@@ -123,36 +192,27 @@ impl SpringNet {
     pub fn energy(&self, x: &[Vector3<f64>]) -> f64 {
         self.springs
             .iter()
-            .map(|&(a, b, inv)| 0.5 * ((x[a] - x[b]).norm() * inv - 1.0).powi(2))
+            .map(|&(a, b, w)| 0.5 * w * (x[a] - x[b]).norm_squared())
             .sum()
     }
 
     /// ∇Q at X.
     pub fn gradient(&self, x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
         let mut g = vec![Vector3::zeros(); x.len()];
-        for &(a, b, inv) in &self.springs {
-            let d = x[a] - x[b];
-            let l = d.norm();
-            let f = (l * inv - 1.0) * inv / l * d;
+        for &(a, b, w) in &self.springs {
+            let f = w * (x[a] - x[b]);
             g[a] += f;
             g[b] -= f;
         }
         g
     }
 
-    /// ∂²Q_e/∂x_a² of every spring (the (b, b) block is the same, the (a, b) one its
-    /// negative).
-    pub fn blocks(&self, x: &[Vector3<f64>]) -> Vec<Matrix3<f64>> {
+    /// ∂²Q_e/∂x_a² of every spring, w_e I (the (b, b) block is the same, the (a, b)
+    /// one its negative); Q is quadratic, so they do not depend on X.
+    pub fn blocks(&self) -> Vec<Matrix3<f64>> {
         self.springs
             .iter()
-            .map(|&(a, b, inv)| {
-                let d = x[a] - x[b];
-                let l = d.norm();
-                let e = d / l;
-                let axial = e * e.transpose();
-                let transverse = 1.0 - 1.0 / (inv * l);
-                inv * inv * (axial + transverse * (Matrix3::identity() - axial))
-            })
+            .map(|&(_, _, w)| w * Matrix3::identity())
             .collect()
     }
 
@@ -412,7 +472,7 @@ impl AleSystem {
         let (ga, gv) = kkt.constraint_gradients();
         let normals = limit_normals(vesicle, x);
         let q = self.springs.gradient(x);
-        let blocks = self.springs.blocks(x);
+        let blocks = self.springs.blocks();
         // σ: the mesh rows scaled to the size of the physical ones.
         let mean_k = (0..nv)
             .map(|v| (0..3).map(|c| k_entry(v, v, c, c).abs()).sum::<f64>())

@@ -49,11 +49,14 @@ pub(super) struct Descent {
 impl NewtonSolver<'_> {
     /// One escape from the converged `eq` along its physical unstable modes (module
     /// doc) and the solve from there: `None` when `eq` is stable, else the new
-    /// equilibrium, or why there is none below `eq`.
+    /// equilibrium, or why there is none below `eq`. With `polished` false (an
+    /// `ale` solve not yet polished, [`super::ale`]) the solve after the escape is
+    /// the stabilized levels alone.
     pub(super) fn physical_escape(
         &mut self,
         eq: &Equilibrium,
         targets: &Targets,
+        polished: bool,
         history: &mut Vec<Iteration>,
         timings: &mut Timings,
     ) -> Result<Option<Equilibrium>, SolveError> {
@@ -94,7 +97,11 @@ impl NewtonSolver<'_> {
             escape: true,
             ..eq.last
         });
-        let after = self.restricted_levels(next, *targets, None, history, timings)?;
+        let after = if polished {
+            self.restricted_levels(next, *targets, None, history, timings)?
+        } else {
+            self.anchored_levels(next, *targets, None, history, timings)?
+        };
         let reduced = self.vesicle.reduced;
         let energy = |e: &Equilibrium| reduced.energy(e.energies.bending + e.energies.strain);
         if energy(&after) >= energy(eq) {

@@ -537,23 +537,44 @@ impl<'a> NewtonSolver<'a> {
         history: &mut Vec<Iteration>,
         timings: &mut Timings,
     ) -> Result<Equilibrium, SolveError> {
-        let mut eq = self.restricted_levels(start, targets, anchor, history, timings)?;
-        if self.settings.mode != Mode::Minimize || anchor.is_some() {
-            return Ok(eq);
+        let minimizing = self.settings.mode == Mode::Minimize && anchor.is_none();
+        if !minimizing {
+            return self.restricted_levels(start, targets, anchor, history, timings);
         }
+        // With `ale`, the stabilized problem is first taken to a stable state and
+        // the ale iteration starts from there: started from an unstable stabilized
+        // state (the axisymmetric saddle of a composite), its escape lands far from
+        // the net's balance, where the ale Newton stalls.
+        let ale = self.ale.is_some();
+        let mut eq = self.anchored_levels(start, targets, None, history, timings)?;
         let mut physical_escapes = 0;
-        while physical_escapes < self.settings.max_physical_escapes {
-            match self.physical_escape(&eq, &targets, history, timings) {
-                Ok(None) => break,
+        let mut polished = !ale;
+        loop {
+            if physical_escapes == self.settings.max_physical_escapes {
+                break;
+            }
+            match self.physical_escape(&eq, &targets, polished, history, timings) {
+                Ok(None) if polished => break,
+                Ok(None) => {}
                 Ok(Some(next)) => {
                     physical_escapes += 1;
                     eq = next;
+                    continue;
                 }
                 Err(e) => {
                     eq.escape_failure = Some(e);
                     break;
                 }
             }
+            let levels = eq.anchor_levels;
+            eq = self.ale_polish(eq.state, levels, targets, history, timings)?;
+            polished = true;
+        }
+        if !polished {
+            let levels = eq.anchor_levels;
+            let failure = eq.escape_failure.take();
+            eq = self.ale_polish(eq.state, levels, targets, history, timings)?;
+            eq.escape_failure = failure;
         }
         eq.physical_escapes = physical_escapes;
         Ok(eq)
@@ -580,6 +601,19 @@ impl<'a> NewtonSolver<'a> {
                 (eq.state, eq.anchor_levels)
             }
         };
+        self.ale_polish(first, levels, targets, history, timings)
+    }
+
+    /// The `ale` Newton iteration ([`super::ale`]) from `first`, the state of
+    /// `levels` stabilized levels: an equilibrium with no stabilization.
+    fn ale_polish(
+        &mut self,
+        first: State,
+        levels: usize,
+        targets: Targets,
+        history: &mut Vec<Iteration>,
+        timings: &mut Timings,
+    ) -> Result<Equilibrium, SolveError> {
         let settings = self.settings;
         let Some(ale) = self.ale.as_mut() else {
             unreachable!("checked above")

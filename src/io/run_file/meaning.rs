@@ -59,7 +59,7 @@ pub const CATALOGUE: &[(&str, &str, &str)] = &[
     ("spontaneous_curvature", ONE, "c̄0 = c0 R, reduced spontaneous curvature"),
     ("quadrature_degree", INDEX, "Dunavant degree of the element quadrature"),
     ("membrane_quadrature", TEXT, "`full` (membrane on the main rule), `reduced` (one point per element) or `vertex` (the control vertices' limit points with a share of the main rule)"),
-    ("fluid_motion", TEXT, "`stabilized` (fluid control points free, tangential penalty) or `radial` (fluid control points on their rays from the origin, no penalty) or `ale` (along their normals, placed by a mesh-quality spring net, no penalty)"),
+    ("fluid_motion", TEXT, "`stabilized` (fluid control points free, tangential penalty) or `radial` (fluid control points on their rays from the origin, no penalty) or `ale` (along their normals, placed by a harmonic spring net, no penalty; composites only)"),
     ("mesh", TEXT, "the control mesh as named on the command line"),
     ("mesh_level", INDEX, "icosphere level L of the control net (10·4^L + 2 vertices)"),
     ("refinements", COUNT, "global Loop subdivisions of the vesicle built on the input mesh"),
