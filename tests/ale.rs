@@ -48,11 +48,12 @@ fn an_ale_composite_converges_quadratically_with_no_stabilization_and_restarts_e
     assert_eq!(eq.stabilization_energy, 0.0);
     assert!(eq.last.residual < 1e-10, "{:?}", eq.last);
     // The normal balance holds to round-off; what is left across the surface is the
-    // fluid's discretization error (3.3e-2 on this coarse net).
+    // fluid's discretization error (2.9e-2 on this coarse net, printed).
     assert!(eq.last.normal_residual < 1e-12, "{:?}", eq.last);
+    eprintln!("tangential residual {:.2e}", eq.last.tangential_residual);
     assert!(eq.last.tangential_residual > 1e-3);
-    // Quadratic convergence: the last steps square the residual (measured: 4.1e-4,
-    // 7.6e-6, 9.2e-10, 7.0e-14).
+    // Quadratic convergence: the last steps square the residual (measured: 8.5e-4,
+    // 9.7e-5, 1.4e-7, 2.6e-12; r_k+1/r_k² 134, 14, 140).
     let h: Vec<f64> = eq.history.iter().map(|i| i.residual).collect();
     let tail = &h[h.len() - 4..];
     eprintln!(
@@ -172,12 +173,12 @@ fn the_ale_jacobian_matches_central_differences() {
             mesh.0 / mesh.1
         );
         assert!(
-            // Measured 8.0e-11 and 8.9e-11 (central differences, ε = 1e-6).
+            // Measured 7.7e-11 and 7.7e-11 (central differences, ε = 1e-6).
             physical.0 < 1e-9 * physical.1,
             "{label}: physical rows {physical:?}"
         );
         if shift == 0.0 {
-            // Measured 1.0e-10; at the perturbed state 1.4e-3, the basis' own
+            // Measured 1.1e-10; at the perturbed state 2.8e-3, the basis' own
             // derivative times the net's residual there.
             assert!(mesh.0 < 1e-9 * mesh.1, "{label}: net rows {mesh:?}");
         }

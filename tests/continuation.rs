@@ -469,6 +469,63 @@ fn too_long_steps_are_rejected_and_the_trace_recovers() {
     assert_eq!(t.stop, StopReason::ParameterBound);
 }
 
+/// G = (u₁ − λ, u₂ − λ²) with the u₂ row of its Jacobian reported at 0.4 of its
+/// true size: every corrector step in u₂ is 2.5 times too long, so a full step
+/// multiplies that error by −1.5 and a halved one by −0.25 (a stiff term whose step
+/// overshoots, as on the thin solids). Only the halved steps of the corrector
+/// converge.
+struct Overshooting;
+
+impl DenseSystem for Overshooting {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn residual(&self, u: &[f64], lambda: f64, out: &mut [f64]) {
+        out[0] = u[0] - lambda;
+        out[1] = u[1] - lambda * lambda;
+    }
+    fn jacobian(&self, _: &[f64], _: f64) -> nalgebra::DMatrix<f64> {
+        nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.4])
+    }
+    fn d_lambda(&self, _: &[f64], lambda: f64, out: &mut [f64]) {
+        out[0] = -1.0;
+        out[1] = -2.0 * lambda;
+    }
+}
+
+#[test]
+fn a_corrector_whose_full_steps_overshoot_converges_by_halving_them() {
+    let mut problem = Dense::new(Overshooting);
+    let t = Continuation::new(
+        &mut problem,
+        Settings {
+            ds: 1e-4,
+            ds_max: 1e-4,
+            tolerance: 1e-12,
+            max_steps: 20,
+            detect_folds: false,
+            detect_branch_points: false,
+            keep_solutions: true,
+            ..Settings::default()
+        },
+    )
+    .unwrap()
+    .trace(&[0.0, 0.0], 0.0, Sign::Plus, quiet)
+    .unwrap();
+    // Every step's corrector converged (without the halvings the first one diverges
+    // at its second iteration and the step falls below ds_min).
+    assert_eq!(t.stop, StopReason::MaxSteps, "{:?}", t.rejections);
+    assert_eq!(t.rejected_steps, 0, "{:?}", t.rejections);
+    for (s, u) in t.states.iter().zip(&t.solutions) {
+        assert!(
+            (u[1] - s.lambda * s.lambda).abs() < 1e-12,
+            "{u:?} at {}",
+            s.lambda
+        );
+    }
+    assert!(t.states.last().unwrap().lambda > 1e-4);
+}
+
 #[test]
 fn a_step_below_ds_min_is_a_clear_failure_with_the_partial_trace() {
     let mut problem = Dense::new(Fold);

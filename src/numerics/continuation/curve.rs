@@ -25,9 +25,16 @@
 //! of G is below the tolerance, or when from the second iteration on it stagnates
 //! (does not halve) within `floor_band` times the tolerance or below the problem's
 //! [`residual_floor`](super::ContinuationProblem::residual_floor): the round-off
-//! floor of a stiff problem, which no step can lower. It is abandoned (the step rejected)
-//! when the residual is non-finite, grows from the second iteration on, or the
-//! iteration budget runs out.
+//! floor of a stiff problem, which no step can lower. From the second iteration on
+//! (when N(x) = 0 holds, and holds along any part of the step) a Newton step taken
+//! from a residual below `DAMPING_BELOW` that raises it is halved, up to
+//! `DAMPING_TRIALS` times: on a stiff problem the full step of a corrector that is
+//! nearly converged can overshoot (the deflated composite at t̄ = 1e-1 on level 3 of
+//! validation/DEFLATION.md, on its branch back from the fold at v̄ = 0.6838, stalled
+//! at v̄ = 0.6897: residuals 4.8e-8 → 1.8e-7 after two full steps, until the step
+//! length fell below ds_min; with the halvings the same trace goes on). It is abandoned
+//! (the step rejected) when the residual is non-finite, still grows from the second
+//! iteration on after the halvings, or the iteration budget runs out.
 //!
 //! # The tangent
 //!
@@ -114,7 +121,17 @@ pub(super) struct Curve<'p, P: ContinuationProblem + ?Sized> {
     bordered: BorderedSystem,
     g: Vec<f64>,
     g_lambda: Vec<f64>,
+    /// The Newton step δu and the point it was taken from (the damped iterations).
+    step: Vec<f64>,
+    base: Extended,
 }
+
+/// Halvings of a Newton step tried, from the second corrector iteration on, before a
+/// growing residual counts as divergence (module doc).
+pub const DAMPING_TRIALS: usize = 4;
+
+/// The largest residual whose Newton step is damped (module doc).
+pub const DAMPING_BELOW: f64 = 1e-6;
 
 impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
     pub fn new(problem: &'p mut P, settings: &super::Settings) -> Self {
@@ -131,6 +148,8 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
             bordered: BorderedSystem::new(n),
             g: vec![0.0; n],
             g_lambda: vec![0.0; n],
+            step: vec![0.0; n],
+            base: Extended::zeros(n),
         }
     }
 
@@ -153,8 +172,13 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
         plane: &Hyperplane,
     ) -> Result<Correction, Rejection> {
         let mut previous = f64::INFINITY;
+        // The residual at x when the damped step already evaluated it.
+        let mut known = None;
         for iteration in 0.. {
-            let residual = self.residual_norm(x)?;
+            let residual = match known.take() {
+                Some(r) => r,
+                None => self.residual_norm(x)?,
+            };
             if !residual.is_finite() {
                 return Err(Rejection::NonFinite { iteration });
             }
@@ -198,8 +222,35 @@ impl<'p, P: ContinuationProblem + ?Sized> Curve<'p, P> {
                 -plane.value(x),
                 self.refinement_steps,
             )?;
-            axpy(1.0, &self.g, &mut x.u);
-            x.lambda += delta_lambda;
+            if iteration == 0 || residual > DAMPING_BELOW {
+                // The first step also puts x on the hyperplane; far from the
+                // tolerance a step that overshoots is a step too long for the
+                // branch (the step control shortens it), and a damped one could
+                // slide onto a crossing branch: both taken whole.
+                axpy(1.0, &self.g, &mut x.u);
+                x.lambda += delta_lambda;
+            } else {
+                // From the second step on N(x) = 0 holds and stays so along the
+                // step; a step that raises the residual is halved (module doc).
+                self.step.copy_from_slice(&self.g);
+                self.base.u.copy_from_slice(&x.u);
+                self.base.lambda = x.lambda;
+                let mut alpha = 1.0;
+                for trial in 0..=DAMPING_TRIALS {
+                    x.u.copy_from_slice(&self.base.u);
+                    axpy(alpha, &self.step, &mut x.u);
+                    x.lambda = self.base.lambda + alpha * delta_lambda;
+                    if !x.is_finite() {
+                        return Err(Rejection::NonFinite { iteration });
+                    }
+                    let r = self.residual_norm(x)?;
+                    known = Some(r);
+                    if r < residual || trial == DAMPING_TRIALS || !r.is_finite() {
+                        break;
+                    }
+                    alpha *= 0.5;
+                }
+            }
             if !x.is_finite() {
                 return Err(Rejection::NonFinite { iteration });
             }
