@@ -116,8 +116,9 @@
 //! ([`super::newton::NewtonSolver`]), so the iteration here only takes the net to its
 //! balance and removes the penalty's bias. This is not yet enough on the round-rim
 //! composite nets: there the stable roll's line search stalls at ρ ≈ 3e-3 with
-//! Newton steps of 10-10⁴ R, i.e. a nearly singular Jacobian (likely the roll's
-//! azimuth, which a round rim leaves nearly free).
+//! Newton steps of 10-10⁴ R, i.e. a nearly singular Jacobian. Its cause is not found;
+//! it is not a soft physical mode (the radial roll on the 24-rim net has no small
+//! eigenvalue: its lowest λ̄ is 1.21, `vesicle stability`).
 use super::kkt::KktSystem;
 use super::newton::{Iteration, SolveError, Timings};
 use crate::model::{limit_normals, State, Targets, Vesicle};
