@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::cli::{arg, scratch, vesicle};
+use common::cli::{arg, fails_with, scratch, vesicle};
 use nalgebra::Vector3;
 use vesicle::mesh::composite::{composite_net, CompositeNetSpec};
 use vesicle::mesh::write_mesh;
@@ -278,21 +278,9 @@ fn the_level3_roll_is_one_ale_root_from_two_starts() {
 
 #[test]
 fn a_fluid_vesicle_refuses_ale_motion_by_name() {
-    let out = vesicle(&[
-        "solve",
-        "--mesh",
-        "meshes/icosphere-3.off",
-        "--init",
-        "prolate",
-        "--vbar",
-        "0.8",
-        "--fluid-motion",
-        "ale",
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("fluid_motion") && err.contains("radial"),
-        "{err}"
+    let args = "solve --mesh meshes/icosphere-3.off --init prolate --vbar 0.8 --fluid-motion ale";
+    fails_with(
+        &args.split(' ').collect::<Vec<_>>(),
+        &["fluid_motion", "ale", "radial"],
     );
 }
