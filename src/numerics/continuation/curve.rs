@@ -32,7 +32,10 @@
 //! nearly converged can overshoot (the deflated composite at t̄ = 1e-1 on level 3 of
 //! validation/DEFLATION.md, on its branch back from the fold at v̄ = 0.6838, stalled
 //! at v̄ = 0.6897: residuals 4.8e-8 → 1.8e-7 after two full steps, until the step
-//! length fell below ds_min; with the halvings the same trace goes on). It is abandoned
+//! length fell below ds_min; with the halvings the same trace goes on; and the level-3
+//! roll traced in ln t̄ from 1e-2 to 1e-5 with the vertex membrane rule and a fixed
+//! anchor, which reached only t̄ = 2.35e-5 in 1000 steps, now ends at 1e-5 after 886,
+//! median 2 Newton iterations per step). It is abandoned
 //! (the step rejected) when the residual is non-finite, still grows from the second
 //! iteration on after the halvings, or the iteration budget runs out.
 //!
