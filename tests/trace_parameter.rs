@@ -175,6 +175,15 @@ fn composite_traced_down_a_decade_in_log_tbar_and_resumed() {
     for r in file.branch_column("residual").unwrap() {
         assert!(r < 1e-9, "converged states: {r}");
     }
+    // Each state keeps the round-off floor its corrector accepted it against: ε‖|K||x|‖,
+    // positive and far below the tolerance on this thick solid.
+    let floor = file.branch_column("residual_floor").unwrap();
+    eprintln!(
+        "residual floors {:.1e} … {:.1e}",
+        floor[0],
+        floor[floor.len() - 1]
+    );
+    assert!(floor.iter().all(|f| *f > 0.0 && *f < 1e-9), "{floor:?}");
     // γ̃ = t̄²γ̄/(βΦ) is computed with each state's own t̄.
     let tension = file.branch_column("tension").unwrap();
     let strain_tension = file.branch_column("strain_tension").unwrap();

@@ -550,7 +550,7 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
         let state = State::from_unknowns(accepted.u);
         let targets = self.targets(accepted.lambda)?;
         let stabilized = accepted.inertia.n_neg.unwrap_or(0);
-        let equilibrium = self.solver.equilibrium_at(
+        let mut equilibrium = self.solver.equilibrium_at(
             state,
             &targets,
             &self.anchor,
@@ -558,6 +558,10 @@ impl ContinuationProblem for VesicleProblem<'_, '_, '_> {
             stabilized,
             accepted.inertia.stability,
         )?;
+        // The floor the corrector accepted the state against: that of the last
+        // prepared point of its correction (the residual's evaluation alone does
+        // not assemble the Hessian the floor needs).
+        equilibrium.last.floor = self.floor;
         (self.on_state)(&TracedState {
             step: accepted.step,
             vbar: self.continued.vbar_at(accepted.lambda),
