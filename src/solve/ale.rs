@@ -208,13 +208,10 @@ impl SpringNet {
         g
     }
 
-    /// ∂²Q_e/∂x_a² of every spring, w_e I (the (b, b) block is the same, the (a, b)
-    /// one its negative); Q is quadratic, so they do not depend on X.
-    pub fn blocks(&self) -> Vec<Matrix3<f64>> {
-        self.springs
-            .iter()
-            .map(|&(_, _, w)| w * Matrix3::identity())
-            .collect()
+    /// ∂²Q_e/∂x_a² of spring `s`, w_e I (the (b, b) block is the same, the (a, b)
+    /// one its negative); Q is quadratic, so it does not depend on X.
+    pub fn block(&self, s: usize) -> Matrix3<f64> {
+        self.springs[s].2 * Matrix3::identity()
     }
 
     /// The net's imbalance at X: `h̄ max_i |P_i ∇_i Q|` over the fluid vertices.
@@ -473,14 +470,14 @@ impl AleSystem {
         let (ga, gv) = kkt.constraint_gradients();
         let normals = limit_normals(vesicle, x);
         let q = self.springs.gradient(x);
-        let blocks = self.springs.blocks();
         // σ: the mesh rows scaled to the size of the physical ones.
         let mean_k = (0..nv)
             .map(|v| (0..3).map(|c| k_entry(v, v, c, c).abs()).sum::<f64>())
             .sum::<f64>()
             / (3 * nv) as f64;
         let mut diag_q = vec![Matrix3::zeros(); nv];
-        for (&(a, b, _), k) in self.springs.springs.iter().zip(&blocks) {
+        for (s, &(a, b, _)) in self.springs.springs.iter().enumerate() {
+            let k = self.springs.block(s);
             diag_q[a] += k;
             diag_q[b] += k;
         }
@@ -536,7 +533,7 @@ impl AleSystem {
                 ]);
                 terms.push((i, tt * (diag_q[i] + omega.cross_matrix())));
                 for &(other, s) in &self.spring_ends[i] {
-                    terms.push((other, -(tt * blocks[s])));
+                    terms.push((other, -(tt * self.springs.block(s))));
                 }
                 extra[i] = terms;
             } else {
